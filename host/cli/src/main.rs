@@ -1,0 +1,5 @@
+//! `explorllm`: the command-line interface.
+
+fn main() {
+    println!("explorllm");
+}

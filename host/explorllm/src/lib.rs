@@ -1,0 +1,1 @@
+//! The ExploRLLM method: Algorithm 1, training loop, evaluation, baselines, sweeps and reports.
