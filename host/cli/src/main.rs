@@ -1,5 +1,60 @@
 //! `explorllm`: the command-line interface.
+//!
+//! The binary is thin: it parses arguments, calls into the library crates,
+//! prints results and draws progress. Each command family lives in its own
+//! module.
 
-fn main() {
-    println!("explorllm");
+mod plugins_cmd;
+mod sac_cmd;
+mod sim_cmd;
+
+use clap::{Parser, Subcommand};
+
+/// ExploRLLM: reinforcement learning for pick-and-place, guided by
+/// LLM-written exploration code that runs sandboxed as WebAssembly.
+#[derive(Parser, Debug)]
+#[command(name = "explorllm", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Inspect and check plugins (Wasm components and built-ins).
+    #[command(subcommand)]
+    Plugins(plugins_cmd::PluginsCommand),
+    /// Render a scene of the tabletop simulator to PNG.
+    Render(sim_cmd::RenderArgs),
+    /// Benchmarks; each prints one JSON line last.
+    #[command(subcommand)]
+    Bench(BenchCommand),
+}
+
+#[derive(Subcommand, Debug)]
+enum BenchCommand {
+    /// Simulator steps: random pick/place on object centres, with rendering.
+    Env(sim_cmd::BenchEnvArgs),
+    /// SAC gradient updates of the full paper network on random data.
+    Sac(sac_cmd::BenchSacArgs),
+    /// Cost of guarded calls into a Wasm plugin.
+    Plugin(plugins_cmd::BenchPluginArgs),
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Plugins(cmd) => plugins_cmd::run(cmd),
+        Command::Render(args) => sim_cmd::render(args),
+        Command::Bench(BenchCommand::Env(args)) => sim_cmd::bench_env(args),
+        Command::Bench(BenchCommand::Sac(args)) => sac_cmd::bench_sac(args),
+        Command::Bench(BenchCommand::Plugin(args)) => plugins_cmd::bench_plugin(args),
+    };
+    match result {
+        Ok(code) => code,
+        Err(err) => {
+            eprintln!("error: {err:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
 }
