@@ -1,1 +1,38 @@
-//! The ExploRLLM method: Algorithm 1, training loop, evaluation, baselines, sweeps and reports.
+//! The ExploRLLM method: Algorithm 1, the training loop, evaluation with the
+//! paper's baselines, sweeps and reports — built only on the plugin traits
+//! of `explorllm-api`, so every part (simulator, detector, exploration
+//! policy, learner) is chosen by the experiment config.
+//!
+//! Module map (one concern each):
+//! - [`config`]: the experiment TOML; [`plugins`]: `builtin:`/`wasm:` specs and the registry.
+//! - [`perception`]: observation building and the 9-D action mapping behind a trait.
+//! - [`explore`]: Algorithm 1; [`affordance`]: sampling residuals from affordance maps.
+//! - [`env`]: simulator + detector + perception; [`train`]: the training loop.
+//! - [`tfevents`], [`logs`], [`checkpoint`]: what a run writes.
+//! - [`eval`]: evaluation and the baselines; [`planner`]: LH → SH commands.
+//! - [`sweep`], [`stats`], [`report`], [`plot`]: experiments over ε and seeds.
+//! - [`toy`]: small, fast, real plugins for tests and debugging.
+
+pub mod affordance;
+pub mod checkpoint;
+pub mod config;
+pub mod env;
+pub mod error;
+pub mod eval;
+pub mod explore;
+pub mod logs;
+pub mod perception;
+pub mod planner;
+pub mod plot;
+pub mod plugins;
+pub mod report;
+pub mod rng;
+pub mod stats;
+pub mod sweep;
+pub mod tfevents;
+pub mod toy;
+pub mod train;
+
+pub use config::ExperimentConfig;
+pub use error::{Error, Result};
+pub use plugins::{PluginSpec, Registry};

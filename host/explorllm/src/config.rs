@@ -1,0 +1,523 @@
+//! The experiment config: one TOML file says which task, which plugins, and
+//! every number of the schedule. Unknown keys are refused, every value is
+//! range-checked, and errors name the file and the field.
+
+use std::path::{Path, PathBuf};
+
+use explorllm_api::{InitMode, Split, TaskConfig, TaskKind};
+use serde::{Deserialize, Serialize};
+
+use crate::plugins::PluginSpec;
+
+/// Why a config was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read config {path}: {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The TOML did not parse or did not match the schema.
+    #[error("config {path} is not valid: {message}")]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// What the parser said (names the key and line).
+        message: String,
+    },
+    /// A value is out of its allowed range.
+    #[error("config {path}: `{field}` {message}")]
+    Invalid {
+        /// The file (or `<memory>` for a config built in code).
+        path: PathBuf,
+        /// The dotted field name, e.g. `train.epsilon`.
+        field: String,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
+}
+
+/// Short or long horizon, as written in configs and on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TaskName {
+    /// "Pick the {letter} and place it in the {color} bowl".
+    Sh,
+    /// "Put all letters in the bowl of the corresponding color".
+    Lh,
+}
+
+impl TaskName {
+    /// The API's task kind.
+    pub fn kind(self) -> TaskKind {
+        match self {
+            TaskName::Sh => TaskKind::ShortHorizon,
+            TaskName::Lh => TaskKind::LongHorizon,
+        }
+    }
+
+    /// `"sh"` or `"lh"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            TaskName::Sh => "sh",
+            TaskName::Lh => "lh",
+        }
+    }
+}
+
+/// NO or AO initialisation, as written in configs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum InitName {
+    /// No overlap between letters and bowls.
+    No,
+    /// Overlaps allowed.
+    Ao,
+}
+
+impl InitName {
+    /// The API's init mode.
+    pub fn mode(self) -> InitMode {
+        match self {
+            InitName::No => InitMode::NoOverlap,
+            InitName::Ao => InitMode::AllowOverlap,
+        }
+    }
+
+    /// `"no"` or `"ao"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            InitName::No => "no",
+            InitName::Ao => "ao",
+        }
+    }
+}
+
+/// Seen or unseen split, as written in configs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SplitName {
+    /// Training split.
+    Seen,
+    /// Held-out split.
+    Unseen,
+}
+
+impl SplitName {
+    /// The API's split.
+    pub fn split(self) -> Split {
+        match self {
+            SplitName::Seen => Split::Seen,
+            SplitName::Unseen => Split::Unseen,
+        }
+    }
+
+    /// `"seen"` or `"unseen"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SplitName::Seen => "seen",
+            SplitName::Unseen => "unseen",
+        }
+    }
+}
+
+/// `[task]`: which task the agent trains on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskSection {
+    /// `"sh"` or `"lh"`; the LH agent trains on the LH instruction (paper §V).
+    pub task: TaskName,
+    /// `"no"` or `"ao"` initialisation during training (paper trains on NO).
+    #[serde(default = "default_init")]
+    pub init: InitName,
+    /// Colour split during training (paper: seen).
+    #[serde(default = "default_split")]
+    pub colors: SplitName,
+    /// Letter split during training (paper: seen).
+    #[serde(default = "default_split")]
+    pub letters: SplitName,
+    /// Step cap of a training episode (paper/research code: 10).
+    #[serde(default = "default_train_max_steps")]
+    pub max_steps: u32,
+    /// Step cap of an evaluation episode (paper: 5 for SH; LH default 15,
+    /// three letters at five steps each).
+    #[serde(default)]
+    pub eval_max_steps: Option<u32>,
+}
+
+fn default_init() -> InitName {
+    InitName::No
+}
+fn default_split() -> SplitName {
+    SplitName::Seen
+}
+fn default_train_max_steps() -> u32 {
+    10
+}
+
+impl TaskSection {
+    /// The training task in the API's terms.
+    pub fn train_task(&self) -> TaskConfig {
+        TaskConfig {
+            task: self.task.kind(),
+            init: self.init.mode(),
+            colors: self.colors.split(),
+            letters: self.letters.split(),
+            max_steps: self.max_steps,
+        }
+    }
+
+    /// The evaluation step cap: the configured one, else 5 (SH) or 15 (LH).
+    pub fn eval_steps(&self, task: TaskName) -> u32 {
+        self.eval_max_steps.unwrap_or(match task {
+            TaskName::Sh => 5,
+            TaskName::Lh => 15,
+        })
+    }
+}
+
+/// `[train]`: the schedule of Algorithm 1 and the loop around it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainSection {
+    /// Seed of the run: episode seeds, Algorithm 1's draws, the learner's seed.
+    #[serde(default)]
+    pub seed: u64,
+    /// Environment steps in total, warm-up included (paper SH: 20 000 + 25 000).
+    pub total_steps: u64,
+    /// W: steps at the start without LLM exploration (paper: 20 000).
+    #[serde(default)]
+    pub warmup_steps: u64,
+    /// ε: probability of taking the exploration policy's action after the
+    /// warm-up (paper default 0.2; 0 = plain SAC).
+    pub epsilon: f64,
+    /// Steps at the start with uniformly random actions before the learner
+    /// acts (Stable-Baselines3's `learning_starts`, default 100). The learner
+    /// is updated only once this many transitions are stored.
+    #[serde(default = "default_learning_starts")]
+    pub learning_starts: u64,
+    /// Gradient updates per environment step (SB3 SAC: `gradient_steps = 1`).
+    #[serde(default = "default_gradient_steps")]
+    pub gradient_steps: u32,
+    /// Steps between two rows of the metrics log and TensorBoard scalars.
+    #[serde(default = "default_log_every")]
+    pub log_every: u64,
+    /// Steps between two checkpoints (taken at the next episode boundary).
+    #[serde(default = "default_checkpoint_every")]
+    pub checkpoint_every: u64,
+    /// Episodes in the moving window behind "recent return" and "recent success".
+    #[serde(default = "default_window")]
+    pub window: usize,
+}
+
+fn default_learning_starts() -> u64 {
+    100
+}
+fn default_gradient_steps() -> u32 {
+    1
+}
+fn default_log_every() -> u64 {
+    100
+}
+fn default_checkpoint_every() -> u64 {
+    5000
+}
+fn default_window() -> usize {
+    100
+}
+
+/// `[eval]`: periodic and final evaluation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EvalSection {
+    /// Steps between two periodic evaluations (0 = none).
+    #[serde(default = "default_eval_every")]
+    pub every: u64,
+    /// Episodes per periodic evaluation.
+    #[serde(default = "default_periodic_episodes")]
+    pub periodic_episodes: u32,
+    /// Episodes of the final evaluation (paper: 50).
+    #[serde(default = "default_final_episodes")]
+    pub episodes: u32,
+    /// Initialisations of the final evaluation, e.g. `["no", "ao"]` (paper Table 1).
+    #[serde(default = "default_final_inits")]
+    pub inits: Vec<InitName>,
+    /// The detector at evaluation time (paper: ViLD; here the pixel
+    /// detector). When absent, the training detector is used.
+    #[serde(default)]
+    pub detector: Option<PluginSection>,
+}
+
+fn default_eval_every() -> u64 {
+    5000
+}
+fn default_periodic_episodes() -> u32 {
+    20
+}
+fn default_final_episodes() -> u32 {
+    50
+}
+fn default_final_inits() -> Vec<InitName> {
+    vec![InitName::No, InitName::Ao]
+}
+
+impl Default for EvalSection {
+    fn default() -> Self {
+        EvalSection {
+            every: default_eval_every(),
+            periodic_episodes: default_periodic_episodes(),
+            episodes: default_final_episodes(),
+            inits: default_final_inits(),
+            detector: None,
+        }
+    }
+}
+
+/// One plugin choice: `plugin = "builtin:NAME"` or `"wasm:PATH"`, and its
+/// own settings table, passed to the plugin's `configure` as TOML text.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PluginSection {
+    /// `builtin:NAME` or `wasm:PATH` (a relative path is relative to the config file).
+    pub plugin: PluginSpec,
+    /// Settings of this plugin; what keys it takes is the plugin's business.
+    #[serde(default)]
+    pub settings: toml::Table,
+    /// When set, the plugin is re-created at every episode start with this
+    /// settings key set to the episode's seed. Use it for a noisy detector so
+    /// that its noise is a function of (run seed, episode) and `--resume`
+    /// continues bit for bit.
+    #[serde(default)]
+    pub episode_seed_key: Option<String>,
+}
+
+impl PluginSection {
+    /// A section with no settings.
+    pub fn new(plugin: PluginSpec) -> Self {
+        PluginSection {
+            plugin,
+            settings: toml::Table::new(),
+            episode_seed_key: None,
+        }
+    }
+
+    /// The settings as the TOML text `configure` receives, with `extra`
+    /// keys set on top.
+    pub fn settings_text(&self, extra: &[(&str, toml::Value)]) -> String {
+        let mut table = self.settings.clone();
+        for (k, v) in extra {
+            table.insert((*k).to_string(), v.clone());
+        }
+        if table.is_empty() {
+            String::new()
+        } else {
+            toml::to_string(&table).unwrap_or_default()
+        }
+    }
+}
+
+/// `[planner]`: how the long-horizon instruction is split into short-horizon
+/// commands for the Socratic Models and Inner Monologue baselines.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlannerSection {
+    /// `builtin:NAME` of the planner (`builtin:template` is built in).
+    #[serde(default = "default_planner")]
+    pub plugin: PluginSpec,
+    /// Steps a short-horizon command may take before the plan moves on.
+    #[serde(default = "default_sub_steps")]
+    pub steps_per_command: u32,
+}
+
+fn default_planner() -> PluginSpec {
+    PluginSpec::Builtin("template".into())
+}
+fn default_sub_steps() -> u32 {
+    4
+}
+
+impl Default for PlannerSection {
+    fn default() -> Self {
+        PlannerSection {
+            plugin: default_planner(),
+            steps_per_command: default_sub_steps(),
+        }
+    }
+}
+
+/// A whole experiment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentConfig {
+    /// A name for logs and reports.
+    pub name: String,
+    /// The task.
+    pub task: TaskSection,
+    /// The schedule.
+    pub train: TrainSection,
+    /// Evaluation.
+    #[serde(default)]
+    pub eval: EvalSection,
+    /// The simulator backend.
+    pub sim: PluginSection,
+    /// The training detector (paper: ground truth with centre noise).
+    pub detector: PluginSection,
+    /// The observation builder and action mapping (`builtin:` only).
+    #[serde(default = "default_perception")]
+    pub perception: PluginSection,
+    /// The exploration policy (LLM code, normally `wasm:`).
+    pub policy: PluginSection,
+    /// The learner; its settings table is the SAC config.
+    pub algorithm: PluginSection,
+    /// The long-horizon planner of the baselines.
+    #[serde(default)]
+    pub planner: PlannerSection,
+}
+
+fn default_perception() -> PluginSection {
+    PluginSection::new(PluginSpec::Builtin("basic".into()))
+}
+
+impl ExperimentConfig {
+    /// Reads, parses and validates a config file. Relative `wasm:` paths are
+    /// resolved against the file's folder.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let mut config = Self::parse(&text, path)?;
+        if let Some(dir) = path.parent() {
+            config.resolve_paths(dir);
+        }
+        Ok(config)
+    }
+
+    /// Parses and validates TOML text; `path` is only used in messages.
+    pub fn parse(text: &str, path: &Path) -> Result<Self, ConfigError> {
+        let config: ExperimentConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        config.validate(path)?;
+        Ok(config)
+    }
+
+    /// Serialises to TOML (used to write a run's resolved config).
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).expect("an experiment config always serialises")
+    }
+
+    /// Makes relative `wasm:` paths absolute against `dir`.
+    pub fn resolve_paths(&mut self, dir: &Path) {
+        let mut sections: Vec<&mut PluginSection> = vec![
+            &mut self.sim,
+            &mut self.detector,
+            &mut self.perception,
+            &mut self.policy,
+            &mut self.algorithm,
+        ];
+        if let Some(d) = self.eval.detector.as_mut() {
+            sections.push(d);
+        }
+        for s in sections {
+            s.plugin = s.plugin.resolved(dir);
+        }
+    }
+
+    /// Checks every range; the error names the field.
+    pub fn validate(&self, path: &Path) -> Result<(), ConfigError> {
+        let bad = |field: &str, message: String| ConfigError::Invalid {
+            path: path.to_path_buf(),
+            field: field.to_string(),
+            message,
+        };
+        let t = &self.train;
+        if !(0.0..=1.0).contains(&t.epsilon) || t.epsilon.is_nan() {
+            return Err(bad(
+                "train.epsilon",
+                format!("= {} is outside [0, 1]", t.epsilon),
+            ));
+        }
+        if t.total_steps == 0 {
+            return Err(bad("train.total_steps", "must be at least 1".into()));
+        }
+        if t.warmup_steps > t.total_steps {
+            return Err(bad(
+                "train.warmup_steps",
+                format!(
+                    "= {} exceeds train.total_steps = {}; the warm-up is part of the total",
+                    t.warmup_steps, t.total_steps
+                ),
+            ));
+        }
+        if t.gradient_steps > 64 {
+            return Err(bad(
+                "train.gradient_steps",
+                format!("= {} is above 64; use 0..=64", t.gradient_steps),
+            ));
+        }
+        if t.log_every == 0 {
+            return Err(bad("train.log_every", "must be at least 1".into()));
+        }
+        if t.checkpoint_every == 0 {
+            return Err(bad("train.checkpoint_every", "must be at least 1".into()));
+        }
+        if t.window == 0 || t.window > 100_000 {
+            return Err(bad("train.window", "must be in 1..=100000".into()));
+        }
+        let task = &self.task;
+        if task.max_steps == 0 || task.max_steps > 1000 {
+            return Err(bad(
+                "task.max_steps",
+                format!("= {} is outside 1..=1000", task.max_steps),
+            ));
+        }
+        if let Some(e) = task.eval_max_steps
+            && (e == 0 || e > 1000)
+        {
+            return Err(bad(
+                "task.eval_max_steps",
+                format!("= {e} is outside 1..=1000"),
+            ));
+        }
+        let e = &self.eval;
+        if e.episodes == 0 || e.episodes > 100_000 {
+            return Err(bad("eval.episodes", "must be in 1..=100000".into()));
+        }
+        if e.every > 0 && e.periodic_episodes == 0 {
+            return Err(bad(
+                "eval.periodic_episodes",
+                "must be at least 1 when eval.every > 0".into(),
+            ));
+        }
+        if self.planner.steps_per_command == 0 {
+            return Err(bad("planner.steps_per_command", "must be at least 1".into()));
+        }
+        if !matches!(self.perception.plugin, PluginSpec::Builtin(_)) {
+            return Err(bad(
+                "perception.plugin",
+                "must be `builtin:NAME`: the observation builder is native".into(),
+            ));
+        }
+        for (field, section) in [
+            ("sim", &self.sim),
+            ("detector", &self.detector),
+            ("policy", &self.policy),
+            ("algorithm", &self.algorithm),
+        ] {
+            if let Some(key) = &section.episode_seed_key
+                && key.trim().is_empty()
+            {
+                return Err(bad(
+                    &format!("{field}.episode_seed_key"),
+                    "is empty; name a settings key or leave it out".into(),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
