@@ -12,10 +12,14 @@
 extern crate alloc;
 
 pub mod color;
+pub mod detect;
 pub mod image;
+pub mod label;
 pub mod letters;
 pub mod math;
 pub mod segment;
 pub mod silhouette;
 
+pub use detect::{DetectorConfig, Found, PixelDetectorCore};
 pub use image::{ImageView, VisionError};
+pub use label::{LabelKind, WantedLabel};

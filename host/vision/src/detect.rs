@@ -1,0 +1,492 @@
+//! The whole pixel detector: frame + wanted labels → one box per label found.
+//!
+//! 1. The table colour is the frame's median colour.
+//! 2. Every pixel is given the nearest wanted colour, or the table
+//!    ([`ColorClassifier`]); with a label that names no colour, every
+//!    palette colour is a candidate.
+//! 3. Four-connected components of one colour (cut at height steps above
+//!    `max_height_step`); specks below `min_area_px` are dropped.
+//! 4. Bowl or letter by size: a bowl's footprint is several times a letter's.
+//! 5. Letters are scored by the IoU of their best-rotated silhouette.
+//! 6. Labels and components are paired greedily, best score first, each
+//!    used once; a pair below its threshold is not a detection.
+
+use alloc::string::String;
+use alloc::vec::Vec;
+
+use crate::color::{ColorClassifier, ColorTolerance, PALETTE, median_rgb};
+use crate::image::{ImageView, VisionError};
+use crate::label::{LabelKind, WantedLabel};
+use crate::letters::LetterBank;
+use crate::math::sqrt;
+use crate::segment::{Component, components};
+use crate::silhouette::{Chirality, match_offsets};
+
+/// Settings of the pixel detector. Defaults suit the `explorllm` camera
+/// preset (224 × 224 px at 2.679 mm/px).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DetectorConfig {
+    /// Components smaller than this are noise (px).
+    pub min_area_px: usize,
+    /// A component at least this large is a bowl, smaller ones are letters (px).
+    pub bowl_min_area_px: usize,
+    /// Scale of the letter silhouettes in px per mesh unit; `None` scales
+    /// each silhouette to the component's area.
+    pub letter_px_per_unit: Option<f32>,
+    /// Which chirality of the silhouettes the camera shows.
+    pub chirality: Chirality,
+    /// Step of the coarse rotation search, degrees.
+    pub angle_step_deg: f32,
+    /// Smallest silhouette IoU accepted as the wanted letter.
+    pub min_letter_iou: f32,
+    /// Neighbouring pixels whose heights differ by more than this (metres)
+    /// belong to different components.
+    pub max_height_step: f32,
+    /// Colour classifier tolerances.
+    pub color: ColorTolerance,
+}
+
+impl Default for DetectorConfig {
+    fn default() -> Self {
+        DetectorConfig {
+            min_area_px: 12,
+            bowl_min_area_px: 600,
+            letter_px_per_unit: None,
+            chirality: Chirality::Both,
+            angle_step_deg: 6.0,
+            min_letter_iou: 0.45,
+            max_height_step: f32::INFINITY,
+            color: ColorTolerance::default(),
+        }
+    }
+}
+
+impl DetectorConfig {
+    /// Applies `key = value` lines (a flat TOML table; `#` starts a
+    /// comment). Unknown keys and bad values are errors naming the key.
+    pub fn apply_settings(&mut self, settings: &str) -> Result<(), VisionError> {
+        for raw in settings.lines() {
+            let line = raw.split('#').next().unwrap_or("").trim();
+            if line.is_empty() {
+                continue;
+            }
+            let (key, value) = line.split_once('=').ok_or_else(|| {
+                VisionError::BadSetting(alloc::format!("{line:?} is not `key = value`"))
+            })?;
+            let key = key.trim();
+            let value = value.trim().trim_matches('"');
+            let num = || {
+                value
+                    .parse::<f32>()
+                    .ok()
+                    .filter(|v| v.is_finite() && *v >= 0.0)
+                    .ok_or_else(|| {
+                        VisionError::BadSetting(alloc::format!(
+                            "{key} must be a non-negative number, got {value:?}"
+                        ))
+                    })
+            };
+            match key {
+                "min_area_px" => self.min_area_px = num()? as usize,
+                "bowl_min_area_px" => self.bowl_min_area_px = num()? as usize,
+                "letter_px_per_unit" => {
+                    self.letter_px_per_unit = if value == "auto" { None } else { Some(num()?) }
+                }
+                "chirality" => {
+                    self.chirality = match value {
+                        "upright" => Chirality::Upright,
+                        "mirrored" => Chirality::Mirrored,
+                        "both" => Chirality::Both,
+                        _ => {
+                            return Err(VisionError::BadSetting(alloc::format!(
+                                "chirality must be upright, mirrored or both, got {value:?}"
+                            )));
+                        }
+                    }
+                }
+                "angle_step_deg" => self.angle_step_deg = num()?.max(0.5),
+                "min_letter_iou" => self.min_letter_iou = num()?,
+                "max_height_step" => self.max_height_step = num()?,
+                "chroma_sigma" => self.color.chroma_sigma = num()?,
+                "brightness_ratio" => self.color.brightness_ratio = num()?.max(1.0),
+                "max_color_distance" => self.color.max_distance = num()?,
+                _ => {
+                    return Err(VisionError::BadSetting(alloc::format!(
+                        "unknown key {key:?}; known: min_area_px, bowl_min_area_px, \
+                         letter_px_per_unit, chirality, angle_step_deg, min_letter_iou, \
+                         max_height_step, chroma_sigma, brightness_ratio, max_color_distance"
+                    )));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One wanted label found in the frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Found {
+    /// Index of the label in the request.
+    pub label: usize,
+    /// Centroid of the object's visible pixels, `(x, y)` px.
+    pub centre: [f32; 2],
+    /// `[x_min, y_min, x_max, y_max]` px, max exclusive.
+    pub bbox: [f32; 4],
+    /// Confidence in `[0, 1]`: silhouette IoU for letters, disc fill for bowls.
+    pub score: f32,
+    /// The letter the silhouette matched best (letters only).
+    pub letter: Option<char>,
+}
+
+/// The pixel detector, with its letter silhouettes built once.
+#[derive(Debug, Clone)]
+pub struct PixelDetectorCore {
+    /// Its settings.
+    pub config: DetectorConfig,
+    bank: LetterBank,
+}
+
+impl Default for PixelDetectorCore {
+    fn default() -> Self {
+        Self::new(DetectorConfig::default())
+    }
+}
+
+/// How round and full a component is: its area over the area of the disc
+/// with the same second moment (1 for a filled disc, below for rings, bars
+/// and bitten discs).
+pub fn disc_fill(c: &Component, width: usize) -> f32 {
+    let off = c.offsets(width);
+    let m2: f32 =
+        off.iter().map(|o| o[0] * o[0] + o[1] * o[1]).sum::<f32>() / off.len().max(1) as f32;
+    // A filled disc of radius r has mean squared radius r²/2.
+    let r2 = 2.0 * m2;
+    let disc = core::f32::consts::PI * r2;
+    if disc <= 0.0 {
+        0.0
+    } else {
+        (c.area() as f32 / disc).min(1.0)
+    }
+}
+
+impl PixelDetectorCore {
+    /// A detector with the given settings.
+    pub fn new(config: DetectorConfig) -> Self {
+        PixelDetectorCore {
+            config,
+            bank: LetterBank::new(),
+        }
+    }
+
+    /// Parses labels; the error names the first bad one.
+    pub fn parse_labels<S: AsRef<str>>(labels: &[S]) -> Result<Vec<WantedLabel>, VisionError> {
+        labels
+            .iter()
+            .map(|l| WantedLabel::parse(l.as_ref()))
+            .collect()
+    }
+
+    /// Finds the wanted labels in the frame. Labels not found are absent.
+    pub fn detect(&self, img: &ImageView<'_>, labels: &[WantedLabel]) -> Vec<Found> {
+        if img.is_empty() || labels.is_empty() {
+            return Vec::new();
+        }
+        let cfg = &self.config;
+        // Candidate colours: those the labels name, or all when one names none.
+        let mut colors: Vec<usize> = Vec::new();
+        if labels.iter().any(|l| l.color.is_none()) {
+            colors.extend(0..PALETTE.len());
+        } else {
+            for l in labels {
+                if let Some(c) = l.color
+                    && !colors.contains(&c)
+                {
+                    colors.push(c);
+                }
+            }
+        }
+        let refs: Vec<[u8; 3]> = colors.iter().map(|&c| PALETTE[c].rgb).collect();
+        let classifier = ColorClassifier::new(&refs, median_rgb(img.rgb), cfg.color);
+        let mut classes = alloc::vec![0u8; img.len()];
+        for (i, class) in classes.iter_mut().enumerate() {
+            if let Some((k, _)) = classifier.classify(img.rgb_at(i)) {
+                *class = k as u8 + 1;
+            }
+        }
+        let comps = components(
+            &classes,
+            img.depth,
+            img.width,
+            img.height,
+            cfg.max_height_step,
+            cfg.min_area_px,
+        );
+
+        // Score every compatible (label, component) pair.
+        let mut pairs: Vec<(f32, usize, usize, Option<char>)> = Vec::new();
+        for (ci, c) in comps.iter().enumerate() {
+            let color = colors[c.class];
+            let is_bowl = c.area() >= cfg.bowl_min_area_px;
+            let offsets = if is_bowl {
+                Vec::new()
+            } else {
+                c.offsets(img.width)
+            };
+            let mut letter_scores: Vec<(char, f32)> = Vec::new();
+            let mut letter_score = |ch: char| -> f32 {
+                if let Some(&(_, s)) = letter_scores.iter().find(|(l, _)| *l == ch) {
+                    return s;
+                }
+                let s = self.bank.get(ch).map_or(0.0, |t| {
+                    match_offsets(
+                        &offsets,
+                        t,
+                        cfg.letter_px_per_unit,
+                        cfg.chirality,
+                        cfg.angle_step_deg,
+                    )
+                    .iou
+                });
+                letter_scores.push((ch, s));
+                s
+            };
+            for (li, l) in labels.iter().enumerate() {
+                if l.color.is_some_and(|lc| lc != color) {
+                    continue;
+                }
+                match (l.kind, is_bowl) {
+                    (LabelKind::Bowl, true) => pairs.push((disc_fill(c, img.width), li, ci, None)),
+                    (LabelKind::Letter, false) => {
+                        let (score, ch) = match l.letter {
+                            Some(ch) => (letter_score(ch), Some(ch)),
+                            None => {
+                                let mut best = (0.0f32, None);
+                                for (ch, _) in
+                                    crate::letters::LETTER_MESHES.iter().map(|m| (m.0, ()))
+                                {
+                                    let s = letter_score(ch);
+                                    if s > best.0 {
+                                        best = (s, Some(ch));
+                                    }
+                                }
+                                best
+                            }
+                        };
+                        if score >= cfg.min_letter_iou {
+                            pairs.push((score, li, ci, ch));
+                        }
+                    }
+                    _ => {}
+                }
+            }
+        }
+        pairs.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+        let mut label_used = alloc::vec![false; labels.len()];
+        let mut comp_used = alloc::vec![false; comps.len()];
+        let mut out = Vec::new();
+        for (score, li, ci, ch) in pairs {
+            if label_used[li] || comp_used[ci] {
+                continue;
+            }
+            label_used[li] = true;
+            comp_used[ci] = true;
+            let c = &comps[ci];
+            out.push(Found {
+                label: li,
+                centre: c.centroid,
+                bbox: [
+                    c.bbox[0] as f32,
+                    c.bbox[1] as f32,
+                    c.bbox[2] as f32,
+                    c.bbox[3] as f32,
+                ],
+                score: score.clamp(0.0, 1.0),
+                letter: ch,
+            });
+        }
+        out.sort_by_key(|f| f.label);
+        out
+    }
+}
+
+/// Mean distance between matched centres, for quick checks in tests.
+pub fn centre_error(a: [f32; 2], b: [f32; 2]) -> f32 {
+    let dx = a[0] - b[0];
+    let dy = a[1] - b[1];
+    sqrt(dx * dx + dy * dy)
+}
+
+/// Labels as text, for error messages.
+pub fn describe(labels: &[WantedLabel]) -> String {
+    let mut s = String::new();
+    for (i, l) in labels.iter().enumerate() {
+        if i > 0 {
+            s.push_str(", ");
+        }
+        if let Some(c) = l.color {
+            s.push_str(PALETTE[c].name);
+            s.push(' ');
+        }
+        match l.kind {
+            LabelKind::Bowl => s.push_str("bowl"),
+            LabelKind::Letter => {
+                s.push_str("letter");
+                if let Some(ch) = l.letter {
+                    s.push(' ');
+                    s.push(ch);
+                }
+            }
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use crate::color::color_index;
+    use alloc::vec;
+
+    /// A synthetic frame: a grey table, a shaded disc bowl (darker floor,
+    /// brighter rim, 3.5 cm tall) and letters rendered from the silhouettes.
+    struct Frame {
+        w: usize,
+        rgb: Vec<u8>,
+        depth: Vec<f32>,
+    }
+
+    impl Frame {
+        fn new(w: usize) -> Self {
+            let mut rgb = vec![0u8; w * w * 3];
+            for px in rgb.chunks_exact_mut(3) {
+                px.copy_from_slice(&[128, 124, 118]);
+            }
+            Frame {
+                w,
+                rgb,
+                depth: vec![0.0; w * w],
+            }
+        }
+        fn paint(&mut self, i: usize, c: [u8; 3], shade: f32, h: f32) {
+            for (k, &ck) in c.iter().enumerate() {
+                self.rgb[3 * i + k] = (ck as f32 * shade).min(255.0) as u8;
+            }
+            self.depth[i] = h;
+        }
+        fn bowl(&mut self, centre: [f32; 2], radius: f32, color: &str) -> [f32; 2] {
+            let c = PALETTE[color_index(color).unwrap()].rgb;
+            let (mut sx, mut sy, mut n) = (0.0, 0.0, 0.0);
+            for i in 0..self.w * self.w {
+                let (x, y) = ((i % self.w) as f32 + 0.5, (i / self.w) as f32 + 0.5);
+                let r = sqrt((x - centre[0]).powi(2) + (y - centre[1]).powi(2));
+                if r <= radius {
+                    let t = r / radius;
+                    self.paint(i, c, 0.65 + 0.4 * t, 0.002 + 0.033 * t * t);
+                    sx += x;
+                    sy += y;
+                    n += 1.0;
+                }
+            }
+            [sx / n, sy / n]
+        }
+        fn letter(
+            &mut self,
+            bank: &LetterBank,
+            ch: char,
+            centre: [f32; 2],
+            angle: f32,
+            color: &str,
+        ) -> [f32; 2] {
+            let c = PALETTE[color_index(color).unwrap()].rgb;
+            let mask = bank
+                .get(ch)
+                .unwrap()
+                .render(self.w, self.w, centre, angle, 1.1, false);
+            let (mut sx, mut sy, mut n) = (0.0, 0.0, 0.0);
+            for (i, &on) in mask.iter().enumerate() {
+                if on {
+                    let base = self.depth[i];
+                    self.paint(i, c, 0.95, base + 0.02);
+                    sx += (i % self.w) as f32 + 0.5;
+                    sy += (i / self.w) as f32 + 0.5;
+                    n += 1.0;
+                }
+            }
+            [sx / n, sy / n]
+        }
+    }
+
+    fn labels(names: &[&str]) -> Vec<WantedLabel> {
+        PixelDetectorCore::parse_labels(names).unwrap()
+    }
+
+    #[test]
+    fn finds_letters_and_bowls_in_a_synthetic_frame() {
+        let det = PixelDetectorCore::default();
+        let bank = LetterBank::new();
+        let mut f = Frame::new(224);
+        let truth = [
+            f.letter(&bank, 'O', [40.0, 50.0], 0.4, "blue"),
+            f.letter(&bank, 'R', [110.0, 40.0], 2.0, "yellow"),
+            f.letter(&bank, 'V', [180.0, 60.0], 4.0, "green"),
+            f.bowl([50.0, 160.0], 21.5, "yellow"),
+            f.bowl([120.0, 120.0], 21.5, "green"),
+            f.bowl([185.0, 175.0], 21.5, "blue"),
+        ];
+        let want = labels(&[
+            "blue letter O",
+            "yellow letter R",
+            "green letter V",
+            "yellow bowl",
+            "green bowl",
+            "blue bowl",
+        ]);
+        let img = ImageView::new(224, 224, &f.rgb, &f.depth).unwrap();
+        let found = det.detect(&img, &want);
+        assert_eq!(found.len(), 6, "{found:?}");
+        for (k, d) in found.iter().enumerate() {
+            assert_eq!(d.label, k);
+            assert!(
+                centre_error(d.centre, truth[k]) < 0.5,
+                "{k}: {d:?} vs {:?}",
+                truth[k]
+            );
+            assert!(d.score > 0.6, "{d:?}");
+        }
+        // Same frame, letters named without colour.
+        let found = det.detect(&img, &labels(&["letter V", "letter O", "letter R"]));
+        assert_eq!(found.len(), 3);
+        assert!(centre_error(found[0].centre, truth[2]) < 0.5);
+        assert!(centre_error(found[1].centre, truth[0]) < 0.5);
+        assert!(centre_error(found[2].centre, truth[1]) < 0.5);
+    }
+
+    #[test]
+    fn absent_objects_are_not_reported() {
+        let det = PixelDetectorCore::default();
+        let bank = LetterBank::new();
+        let mut f = Frame::new(96);
+        f.letter(&bank, 'T', [48.0, 48.0], 1.0, "pink");
+        let img = ImageView::new(96, 96, &f.rgb, &f.depth).unwrap();
+        let found = det.detect(
+            &img,
+            &labels(&["pink letter O", "cyan bowl", "orange letter T"]),
+        );
+        assert!(found.is_empty(), "{found:?}");
+        let found = det.detect(&img, &labels(&["pink letter T"]));
+        assert_eq!(found.len(), 1);
+    }
+
+    #[test]
+    fn settings_are_parsed_and_checked() {
+        let mut c = DetectorConfig::default();
+        c.apply_settings("chirality = \"upright\"\nbowl_min_area_px = 400 # smaller camera\n")
+            .unwrap();
+        assert_eq!(c.chirality, Chirality::Upright);
+        assert_eq!(c.bowl_min_area_px, 400);
+        assert!(c.apply_settings("bowl_min_area = 3").is_err());
+        assert!(c.apply_settings("min_letter_iou = -1").is_err());
+        assert!(c.apply_settings("nonsense").is_err());
+    }
+}
