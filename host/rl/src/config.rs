@@ -1,0 +1,139 @@
+//! Every hyperparameter of the learner, with its source.
+
+use serde::{Deserialize, Serialize};
+
+/// Which network the learner builds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", tag = "kind")]
+pub enum PolicyKind {
+    /// The paper's object-centric attention network over
+    /// [`explorllm_api::AgentObservation`]s (DESIGN.md §3).
+    Attention {
+        /// Object slots (paper: 6).
+        objects: usize,
+    },
+    /// An MLP over a flat observation vector (SB3's `MlpPolicy`), for
+    /// vector tasks such as the built-in point-reach and pendulum checks.
+    Mlp {
+        /// Observation dimension.
+        obs_dim: usize,
+    },
+}
+
+/// Soft Actor-Critic settings. Defaults are the paper's authors' (learning
+/// rate, γ, batch, τ: DESIGN.md §3) and Stable-Baselines3 2.x's `SAC` for
+/// everything they left unsaid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SacConfig {
+    /// Network kind and observation shape. Default: the paper's attention
+    /// network over 6 objects.
+    pub policy: PolicyKind,
+    /// Action dimension (paper: 9 = primitive, 6 object scores, residual x, y).
+    pub action_dim: usize,
+    /// Adam learning rate of actor, critic and entropy coefficient (paper
+    /// authors: 1.5e-4; SB3: 3e-4).
+    pub learning_rate: f64,
+    /// Replay buffer capacity in transitions (paper: the run length; SB3: 1e6).
+    pub buffer_size: usize,
+    /// Environment steps before learning starts; until then `act` samples
+    /// uniformly (SB3 default 100).
+    pub learning_starts: usize,
+    /// Minibatch size (paper authors and SB3: 256).
+    pub batch_size: usize,
+    /// Polyak coefficient of the target critic (paper authors and SB3: 0.005).
+    pub tau: f64,
+    /// Discount (paper authors: 0.9; SB3: 0.99).
+    pub gamma: f64,
+    /// Learn every this many environment steps (SB3: 1).
+    pub train_freq: usize,
+    /// Gradient steps per learning call (SB3: 1).
+    pub gradient_steps: usize,
+    /// Initial entropy coefficient α of SB3's `"auto"` (SB3: 1.0).
+    pub ent_coef_init: f64,
+    /// Learn α (SB3 `ent_coef="auto"`: true); false keeps it fixed at `ent_coef_init`.
+    pub learn_ent_coef: bool,
+    /// Target entropy; `None` = SB3's `"auto"`, `−action_dim` (paper: −9).
+    pub target_entropy: Option<f64>,
+    /// Update the target every this many gradient steps (SB3: 1).
+    pub target_update_interval: usize,
+    /// Hidden layers of the actor and of each Q head (paper and SB3: [256, 256]).
+    pub net_arch: Vec<usize>,
+    /// Adam β₁ (PyTorch: 0.9).
+    pub adam_beta1: f64,
+    /// Adam β₂ (PyTorch: 0.999).
+    pub adam_beta2: f64,
+    /// Adam ε (PyTorch: 1e-8).
+    pub adam_eps: f64,
+}
+
+impl Default for SacConfig {
+    fn default() -> Self {
+        SacConfig {
+            policy: PolicyKind::Attention { objects: 6 },
+            action_dim: explorllm_api::ACTION_DIM,
+            learning_rate: 1.5e-4,
+            buffer_size: 100_000,
+            learning_starts: 100,
+            batch_size: 256,
+            tau: 0.005,
+            gamma: 0.9,
+            train_freq: 1,
+            gradient_steps: 1,
+            ent_coef_init: 1.0,
+            learn_ent_coef: true,
+            target_entropy: None,
+            target_update_interval: 1,
+            net_arch: vec![256, 256],
+            adam_beta1: 0.9,
+            adam_beta2: 0.999,
+            adam_eps: 1e-8,
+        }
+    }
+}
+
+impl SacConfig {
+    /// The target entropy in force.
+    pub fn target_entropy(&self) -> f64 {
+        self.target_entropy.unwrap_or(-(self.action_dim as f64))
+    }
+
+    /// Checks the settings; the message says which one is wrong.
+    pub fn validate(&self) -> Result<(), String> {
+        let pos = |name: &str, v: usize| {
+            if v == 0 {
+                Err(format!("{name} must be at least 1"))
+            } else {
+                Ok(())
+            }
+        };
+        pos("action_dim", self.action_dim)?;
+        pos("buffer_size", self.buffer_size)?;
+        pos("batch_size", self.batch_size)?;
+        pos("train_freq", self.train_freq)?;
+        pos("target_update_interval", self.target_update_interval)?;
+        match self.policy {
+            PolicyKind::Attention { objects } => pos("policy.objects", objects)?,
+            PolicyKind::Mlp { obs_dim } => pos("policy.obs_dim", obs_dim)?,
+        }
+        if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
+            return Err(format!(
+                "learning_rate must be positive, got {}",
+                self.learning_rate
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.tau) {
+            return Err(format!("tau must be in [0, 1], got {}", self.tau));
+        }
+        if !(0.0..=1.0).contains(&self.gamma) {
+            return Err(format!("gamma must be in [0, 1], got {}", self.gamma));
+        }
+        if !(self.ent_coef_init > 0.0) {
+            return Err(format!(
+                "ent_coef_init must be positive, got {}",
+                self.ent_coef_init
+            ));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,778 @@
+//! The fused convolution stack as a candle custom op: conv → batch norm →
+//! ReLU → max-pool, twice, for every crop of a batch, forward and backward.
+//!
+//! candle's stock CPU conv2d and elementwise ops are 10–20× slower than
+//! PyTorch on these shapes (DESIGN.md §6), so the whole stack is one op over
+//! a flat parameter vector (layout in [`super::geometry`]). Work is split in
+//! chunks of [`CHUNK`] crops that rayon runs in parallel; every sum is taken
+//! in crop order inside a chunk and chunk order across chunks, so results are
+//! bit-identical for any number of threads.
+//!
+//! Batch norm follows PyTorch: training mode normalises with the batch's
+//! biased variance and reports the batch mean and variance so that the caller
+//! can update its running statistics; evaluation mode uses given running
+//! statistics and keeps nothing for a backward pass.
+
+use super::conv1::{self, Conv1Plan, KernelPath};
+use super::geometry::*;
+use candle_core::{CpuStorage, CustomOp1, Layout, Shape, Tensor};
+use rayon::prelude::*;
+use std::sync::{Arc, Mutex};
+
+/// Mean and (biased) variance per channel of both batch-norm layers: the
+/// statistics of one batch, or running statistics.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BnStats {
+    /// Mean per channel of the first batch norm.
+    pub mean1: [f32; C1],
+    /// Variance per channel of the first batch norm.
+    pub var1: [f32; C1],
+    /// Mean per channel of the second batch norm.
+    pub mean2: [f32; C2],
+    /// Variance per channel of the second batch norm.
+    pub var2: [f32; C2],
+}
+
+impl BnStats {
+    /// PyTorch's initial running statistics: mean 0, variance 1.
+    pub fn initial() -> Self {
+        BnStats {
+            mean1: [0.0; C1],
+            var1: [1.0; C1],
+            mean2: [0.0; C2],
+            var2: [1.0; C2],
+        }
+    }
+
+    /// PyTorch's running-statistics update from one training batch:
+    /// `r ← (1 − m)·r + m·batch`, with the *unbiased* batch variance
+    /// (`n / (n − 1)` times the biased one) and momentum [`BN_MOMENTUM`].
+    pub fn update_running(&mut self, batch: &BatchStats) {
+        let m = BN_MOMENTUM;
+        let u1 = batch.n1 as f32 / (batch.n1 as f32 - 1.0).max(1.0);
+        let u2 = batch.n2 as f32 / (batch.n2 as f32 - 1.0).max(1.0);
+        for c in 0..C1 {
+            self.mean1[c] = (1.0 - m) * self.mean1[c] + m * batch.stats.mean1[c];
+            self.var1[c] = (1.0 - m) * self.var1[c] + m * batch.stats.var1[c] * u1;
+        }
+        for c in 0..C2 {
+            self.mean2[c] = (1.0 - m) * self.mean2[c] + m * batch.stats.mean2[c];
+            self.var2[c] = (1.0 - m) * self.var2[c] + m * batch.stats.var2[c] * u2;
+        }
+    }
+
+    /// The statistics as one flat vector (means then variances, layer 1 then 2).
+    pub fn to_vec(&self) -> Vec<f32> {
+        let mut v = Vec::with_capacity(2 * (C1 + C2));
+        v.extend_from_slice(&self.mean1);
+        v.extend_from_slice(&self.var1);
+        v.extend_from_slice(&self.mean2);
+        v.extend_from_slice(&self.var2);
+        v
+    }
+
+    /// Inverse of [`BnStats::to_vec`]; `None` when the length is wrong.
+    pub fn from_slice(v: &[f32]) -> Option<Self> {
+        if v.len() != 2 * (C1 + C2) {
+            return None;
+        }
+        let mut s = BnStats::initial();
+        s.mean1.copy_from_slice(&v[0..C1]);
+        s.var1.copy_from_slice(&v[C1..2 * C1]);
+        s.mean2.copy_from_slice(&v[2 * C1..2 * C1 + C2]);
+        s.var2.copy_from_slice(&v[2 * C1 + C2..]);
+        Some(s)
+    }
+}
+
+/// Statistics of one training batch and the number of values behind each.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BatchStats {
+    /// Batch mean and biased variance.
+    pub stats: BnStats,
+    /// Values per channel of the first batch norm (crops × 144).
+    pub n1: usize,
+    /// Values per channel of the second batch norm (crops × 4).
+    pub n2: usize,
+}
+
+/// Index of tap `t = (c·4 + ky)·4 + kx` of output position `q = oy·2 + ox`
+/// of the second convolution inside a crop's pooled `[6][6][6]` map.
+fn conv2_index(q: usize, t: usize) -> usize {
+    let (oy, ox) = (q / H2, q % H2);
+    let c = t / (K2 * K2);
+    let ky = (t / K2) % K2;
+    let kx = t % K2;
+    c * HP1 * HP1 + (2 * oy + ky) * HP1 + 2 * ox + kx
+}
+
+/// Lanes of the second convolution's output channels, padded for SIMD.
+const C2P: usize = 16;
+
+/// Everything the kernels derive from the flat parameters once per call.
+struct Plan {
+    conv1: Conv1Plan,
+    /// Second conv weights transposed to `[tap][out channel (padded to 16)]`.
+    w2t: Vec<f32>,
+    b2: [f32; C2P],
+    g1: [f32; C1],
+    g2: [f32; C2],
+    be1: [f32; C1],
+    be2: [f32; C2],
+    idx2: Vec<[u8; TAPS2]>,
+    path: KernelPath,
+}
+
+impl Plan {
+    fn new(p: &[f32], path: KernelPath) -> Self {
+        let conv1 = Conv1Plan::new(&p[OFF_W1..OFF_B1], &p[OFF_B1..OFF_G1]);
+        let mut w2t = vec![0.0; TAPS2 * C2P];
+        for co in 0..C2 {
+            for t in 0..TAPS2 {
+                w2t[t * C2P + co] = p[OFF_W2 + co * TAPS2 + t];
+            }
+        }
+        let mut b2 = [0.0; C2P];
+        b2[..C2].copy_from_slice(&p[OFF_B2..OFF_G2]);
+        let mut g1 = [0.0; C1];
+        g1.copy_from_slice(&p[OFF_G1..OFF_BE1]);
+        let mut be1 = [0.0; C1];
+        be1.copy_from_slice(&p[OFF_BE1..OFF_W2]);
+        let mut g2 = [0.0; C2];
+        g2.copy_from_slice(&p[OFF_G2..OFF_BE2]);
+        let mut be2 = [0.0; C2];
+        be2.copy_from_slice(&p[OFF_BE2..N_PARAMS]);
+        let idx2 = (0..Q2)
+            .map(|q| {
+                let mut a = [0u8; TAPS2];
+                for (t, v) in a.iter_mut().enumerate() {
+                    *v = conv2_index(q, t) as u8;
+                }
+                a
+            })
+            .collect();
+        Plan {
+            conv1,
+            w2t,
+            b2,
+            g1,
+            g2,
+            be1,
+            be2,
+            idx2,
+            path,
+        }
+    }
+}
+
+/// Per-channel affine form of a batch norm: `y = z·scale + shift`, plus
+/// what its backward pass needs.
+#[derive(Debug, Clone, Copy)]
+struct Affine<const N: usize> {
+    mean: [f32; N],
+    inv_std: [f32; N],
+    scale: [f32; N],
+    shift: [f32; N],
+}
+
+impl<const N: usize> Affine<N> {
+    fn new(mean: &[f32; N], var: &[f32; N], gamma: &[f32; N], beta: &[f32; N]) -> Self {
+        let mut a = Affine {
+            mean: *mean,
+            inv_std: [0.0; N],
+            scale: [0.0; N],
+            shift: [0.0; N],
+        };
+        for c in 0..N {
+            a.inv_std[c] = (1.0 / (f64::from(var[c]) + BN_EPS).sqrt()) as f32;
+            a.scale[c] = gamma[c] * a.inv_std[c];
+            a.shift[c] = beta[c] - mean[c] * a.scale[c];
+        }
+        a
+    }
+}
+
+/// Pools `z1` (one crop, `[6][176]`) after batch norm: max over each 2 × 2
+/// window of `y = z·scale + shift`, then ReLU. Writes the pooled map and the
+/// flattened position of each window's maximum.
+#[inline(always)]
+fn pool1(z1: &[f32], bn: &Affine<C1>, m1: &mut [f32], arg1: &mut [u8]) {
+    for c in 0..C1 {
+        let z = &z1[c * P1..(c + 1) * P1];
+        for py in 0..HP1 {
+            for px in 0..HP1 {
+                let mut best = f32::NEG_INFINITY;
+                let mut arg = 0usize;
+                for dy in 0..2 {
+                    for dx in 0..2 {
+                        let p = (2 * py + dy) * PH + 2 * px + dx;
+                        let y = z[p] * bn.scale[c] + bn.shift[c];
+                        if y > best {
+                            best = y;
+                            arg = p;
+                        }
+                    }
+                }
+                let o = c * HP1 * HP1 + py * HP1 + px;
+                m1[o] = best.max(0.0);
+                arg1[o] = arg as u8;
+            }
+        }
+    }
+}
+
+/// Second convolution of one crop: `z2[co·4 + q]` from the pooled map.
+#[inline(always)]
+fn conv2_forward(plan: &Plan, m1: &[f32], z2: &mut [f32]) {
+    for q in 0..Q2 {
+        let mut acc = plan.b2;
+        let idx = &plan.idx2[q];
+        for t in 0..TAPS2 {
+            let v = m1[idx[t] as usize];
+            let w = &plan.w2t[t * C2P..(t + 1) * C2P];
+            for j in 0..C2P {
+                acc[j] += v * w[j];
+            }
+        }
+        for co in 0..C2 {
+            z2[co * Q2 + q] = acc[co];
+        }
+    }
+}
+
+/// Second batch norm, ReLU and the final 2 × 2 max-pool of one crop.
+#[inline(always)]
+fn pool2(z2: &[f32], bn: &Affine<C2>, out: &mut [f32], arg2: &mut [u8]) {
+    for co in 0..C2 {
+        let mut best = f32::NEG_INFINITY;
+        let mut arg = 0;
+        for q in 0..Q2 {
+            let y = z2[co * Q2 + q] * bn.scale[co] + bn.shift[co];
+            if y > best {
+                best = y;
+                arg = q;
+            }
+        }
+        out[co] = best.max(0.0);
+        arg2[co] = arg as u8;
+    }
+}
+
+fn add_stats<const N: usize>(
+    z: &[f32],
+    len: usize,
+    valid: impl Fn(usize) -> bool,
+    s: &mut [f64; N],
+    ss: &mut [f64; N],
+) {
+    for c in 0..N {
+        let (mut a, mut b) = (0.0f64, 0.0f64);
+        for (p, &v) in z[c * len..(c + 1) * len].iter().enumerate() {
+            if valid(p) {
+                let v = f64::from(v);
+                a += v;
+                b += v * v;
+            }
+        }
+        s[c] += a;
+        ss[c] += b;
+    }
+}
+
+/// What the training forward keeps per chunk for the backward pass.
+#[derive(Debug, Default)]
+struct ChunkFwd {
+    n: usize,
+    z1: Vec<f32>,
+    m1: Vec<f32>,
+    arg1: Vec<u8>,
+    z2: Vec<f32>,
+    out: Vec<f32>,
+    arg2: Vec<u8>,
+    s1: [f64; C1],
+    ss1: [f64; C1],
+    s2: [f64; C2],
+    ss2: [f64; C2],
+}
+
+/// Saved state of a training forward: the backward pass reads it.
+struct Saved {
+    plan: Plan,
+    chunks: Vec<ChunkFwd>,
+    bn1: Affine<C1>,
+    bn2: Affine<C2>,
+}
+
+/// How the op normalises.
+#[derive(Debug, Clone)]
+pub enum BnMode {
+    /// Batch statistics (training mode).
+    Train,
+    /// Given running statistics (evaluation mode).
+    Eval(BnStats),
+}
+
+/// The custom op: input = the flat parameters, output = `[crops, 12]`.
+struct ConvStackOp {
+    crops: Arc<Vec<u8>>,
+    n: usize,
+    mode: BnMode,
+    path: KernelPath,
+    keep: bool,
+    saved: Arc<Mutex<Option<Saved>>>,
+    batch: Arc<Mutex<Option<BatchStats>>>,
+}
+
+fn chunk_range(ci: usize, n: usize) -> std::ops::Range<usize> {
+    ci * CHUNK..((ci + 1) * CHUNK).min(n)
+}
+
+impl ConvStackOp {
+    fn run_eval(&self, plan: &Plan, stats: &BnStats) -> Vec<f32> {
+        let bn1 = Affine::new(&stats.mean1, &stats.var1, &plan.g1, &plan.be1);
+        let bn2 = Affine::new(&stats.mean2, &stats.var2, &plan.g2, &plan.be2);
+        let n_chunks = self.n.div_ceil(CHUNK);
+        let mut out = vec![0.0f32; self.n * FEATURES];
+        out.par_chunks_mut(CHUNK * FEATURES)
+            .enumerate()
+            .for_each(|(ci, out)| {
+                debug_assert!(ci < n_chunks);
+                let mut planes = vec![0.0f32; PLANES * PLANE];
+                let mut z1 = vec![0.0f32; C1 * P1];
+                let mut m1 = [0.0f32; POOL1_LEN];
+                let mut arg1 = [0u8; POOL1_LEN];
+                let mut z2 = [0.0f32; C2 * Q2];
+                let mut arg2 = [0u8; C2];
+                for (j, i) in chunk_range(ci, self.n).enumerate() {
+                    crop_to_planes(&self.crops[i * CROP_LEN..(i + 1) * CROP_LEN], &mut planes);
+                    conv1::forward(&plan.conv1, &planes, &mut z1, plan.path);
+                    pool1(&z1, &bn1, &mut m1, &mut arg1);
+                    conv2_forward(plan, &m1, &mut z2);
+                    pool2(
+                        &z2,
+                        &bn2,
+                        &mut out[j * FEATURES..(j + 1) * FEATURES],
+                        &mut arg2,
+                    );
+                }
+            });
+        out
+    }
+
+    fn run_train(&self, plan: Plan) -> Vec<f32> {
+        let n = self.n;
+        let n_chunks = n.div_ceil(CHUNK);
+        // Stage A: first convolution and its statistics.
+        let mut chunks: Vec<ChunkFwd> = (0..n_chunks)
+            .into_par_iter()
+            .map(|ci| {
+                let r = chunk_range(ci, n);
+                let mut c = ChunkFwd {
+                    n: r.len(),
+                    z1: vec![0.0; r.len() * C1 * P1],
+                    ..Default::default()
+                };
+                let mut planes = vec![0.0f32; PLANES * PLANE];
+                for (j, i) in r.enumerate() {
+                    crop_to_planes(&self.crops[i * CROP_LEN..(i + 1) * CROP_LEN], &mut planes);
+                    let z = &mut c.z1[j * C1 * P1..(j + 1) * C1 * P1];
+                    conv1::forward(&plan.conv1, &planes, z, plan.path);
+                    add_stats(z, P1, valid_p1, &mut c.s1, &mut c.ss1);
+                }
+                c
+            })
+            .collect();
+        let n1 = n * H1 * H1;
+        let (mean1, var1) = finish_stats(chunks.iter().map(|c| (&c.s1, &c.ss1)), n1);
+        let bn1 = Affine::new(&mean1, &var1, &plan.g1, &plan.be1);
+        // Stage B: normalise, ReLU, pool, second convolution and its statistics.
+        chunks.par_iter_mut().for_each(|c| {
+            c.m1 = vec![0.0; c.n * POOL1_LEN];
+            c.arg1 = vec![0; c.n * POOL1_LEN];
+            c.z2 = vec![0.0; c.n * C2 * Q2];
+            for j in 0..c.n {
+                let m1 = &mut c.m1[j * POOL1_LEN..(j + 1) * POOL1_LEN];
+                pool1(
+                    &c.z1[j * C1 * P1..(j + 1) * C1 * P1],
+                    &bn1,
+                    m1,
+                    &mut c.arg1[j * POOL1_LEN..(j + 1) * POOL1_LEN],
+                );
+                let z2 = &mut c.z2[j * C2 * Q2..(j + 1) * C2 * Q2];
+                conv2_forward(&plan, m1, z2);
+                add_stats(z2, Q2, |_| true, &mut c.s2, &mut c.ss2);
+            }
+        });
+        let n2 = n * Q2;
+        let (mean2, var2) = finish_stats(chunks.iter().map(|c| (&c.s2, &c.ss2)), n2);
+        let bn2 = Affine::new(&mean2, &var2, &plan.g2, &plan.be2);
+        // Stage C: normalise, ReLU, final pool.
+        chunks.par_iter_mut().for_each(|c| {
+            c.out = vec![0.0; c.n * FEATURES];
+            c.arg2 = vec![0; c.n * FEATURES];
+            for j in 0..c.n {
+                pool2(
+                    &c.z2[j * C2 * Q2..(j + 1) * C2 * Q2],
+                    &bn2,
+                    &mut c.out[j * FEATURES..(j + 1) * FEATURES],
+                    &mut c.arg2[j * FEATURES..(j + 1) * FEATURES],
+                );
+            }
+        });
+        let mut out = Vec::with_capacity(n * FEATURES);
+        for c in &chunks {
+            out.extend_from_slice(&c.out);
+        }
+        *self.batch.lock().expect("batch stats lock") = Some(BatchStats {
+            stats: BnStats {
+                mean1,
+                var1,
+                mean2,
+                var2,
+            },
+            n1,
+            n2,
+        });
+        if self.keep {
+            *self.saved.lock().expect("saved state lock") = Some(Saved {
+                plan,
+                chunks,
+                bn1,
+                bn2,
+            });
+        }
+        out
+    }
+}
+
+fn finish_stats<'a, const N: usize>(
+    parts: impl Iterator<Item = (&'a [f64; N], &'a [f64; N])>,
+    count: usize,
+) -> ([f32; N], [f32; N]) {
+    let mut s = [0.0f64; N];
+    let mut ss = [0.0f64; N];
+    for (a, b) in parts {
+        for c in 0..N {
+            s[c] += a[c];
+            ss[c] += b[c];
+        }
+    }
+    let mut mean = [0.0f32; N];
+    let mut var = [0.0f32; N];
+    let n = count.max(1) as f64;
+    for c in 0..N {
+        let m = s[c] / n;
+        mean[c] = m as f32;
+        var[c] = (ss[c] / n - m * m).max(0.0) as f32;
+    }
+    (mean, var)
+}
+
+impl CustomOp1 for ConvStackOp {
+    fn name(&self) -> &'static str {
+        "explorllm-conv-stack"
+    }
+
+    fn cpu_fwd(
+        &self,
+        storage: &CpuStorage,
+        layout: &Layout,
+    ) -> candle_core::Result<(CpuStorage, Shape)> {
+        let params = match storage {
+            CpuStorage::F32(v) => v,
+            _ => candle_core::bail!("conv stack parameters must be f32"),
+        };
+        let Some((start, end)) = layout.contiguous_offsets() else {
+            candle_core::bail!("conv stack parameters must be contiguous");
+        };
+        if end - start != N_PARAMS {
+            candle_core::bail!(
+                "conv stack needs {N_PARAMS} parameters, got {}",
+                end - start
+            );
+        }
+        if self.crops.len() != self.n * CROP_LEN {
+            candle_core::bail!(
+                "conv stack got {} crop bytes for {} crops ({} each)",
+                self.crops.len(),
+                self.n,
+                CROP_LEN
+            );
+        }
+        let plan = Plan::new(&params[start..end], self.path);
+        let out = match &self.mode {
+            BnMode::Eval(stats) => self.run_eval(&plan, stats),
+            BnMode::Train => self.run_train(plan),
+        };
+        Ok((CpuStorage::F32(out), Shape::from((self.n, FEATURES))))
+    }
+
+    fn bwd(
+        &self,
+        arg: &Tensor,
+        _res: &Tensor,
+        grad_res: &Tensor,
+    ) -> candle_core::Result<Option<Tensor>> {
+        let saved = self.saved.lock().expect("saved state lock").take();
+        let Some(saved) = saved else {
+            candle_core::bail!(
+                "conv stack backward without a saved training forward (eval mode, or run twice)"
+            );
+        };
+        let g = grad_res.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
+        let grad = backward(&saved, &self.crops, self.n, &g);
+        Ok(Some(Tensor::from_vec(grad, N_PARAMS, arg.device())?))
+    }
+}
+
+/// Per-chunk partial sums of the backward pass.
+#[derive(Default)]
+struct ChunkBwd {
+    dy2: Vec<f32>,
+    dy1: Vec<f32>,
+    sd2: [f64; C2],
+    sdx2: [f64; C2],
+    sd1: [f64; C1],
+    sdx1: [f64; C1],
+    dw2t: Vec<f32>,
+    db2: [f32; C2],
+    dw1: Vec<f32>,
+    db1: [f32; C1],
+}
+
+fn backward(saved: &Saved, crops: &[u8], n: usize, g: &[f32]) -> Vec<f32> {
+    let Saved {
+        plan,
+        chunks,
+        bn1,
+        bn2,
+    } = saved;
+    // Stage D: final pool and ReLU backward; statistics for the second batch norm.
+    let mut parts: Vec<ChunkBwd> = chunks
+        .par_iter()
+        .enumerate()
+        .map(|(ci, c)| {
+            let mut b = ChunkBwd {
+                dy2: vec![0.0; c.n * C2 * Q2],
+                ..Default::default()
+            };
+            for j in 0..c.n {
+                let i = ci * CHUNK + j;
+                for co in 0..C2 {
+                    let f = j * FEATURES + co;
+                    if c.out[f] > 0.0 {
+                        let q = c.arg2[f] as usize;
+                        let d = g[i * FEATURES + co];
+                        b.dy2[j * C2 * Q2 + co * Q2 + q] = d;
+                        let xh = (c.z2[j * C2 * Q2 + co * Q2 + q] - bn2.mean[co]) * bn2.inv_std[co];
+                        b.sd2[co] += f64::from(d);
+                        b.sdx2[co] += f64::from(d) * f64::from(xh);
+                    }
+                }
+            }
+            b
+        })
+        .collect();
+    let n2 = (n * Q2) as f64;
+    let (sd2, sdx2) = sum_parts(parts.iter().map(|p| (&p.sd2, &p.sdx2)));
+    let mut k2a = [0.0f32; C2];
+    let mut k2b = [0.0f32; C2];
+    let mut k2c = [0.0f32; C2];
+    for co in 0..C2 {
+        k2a[co] = plan.g2[co] * bn2.inv_std[co];
+        k2b[co] = (sd2[co] / n2) as f32;
+        k2c[co] = (sdx2[co] / n2) as f32;
+    }
+    // Stage E: second batch norm, second conv and first pool backward.
+    parts
+        .par_iter_mut()
+        .zip(chunks.par_iter())
+        .for_each(|(b, c)| {
+            b.dw2t = vec![0.0; TAPS2 * C2P];
+            b.dy1 = vec![0.0; c.n * C1 * P1];
+            let mut dz2 = [0.0f32; Q2 * C2P];
+            let mut dm1 = [0.0f32; POOL1_LEN];
+            for j in 0..c.n {
+                for co in 0..C2 {
+                    for q in 0..Q2 {
+                        let o = j * C2 * Q2 + co * Q2 + q;
+                        let xh = (c.z2[o] - bn2.mean[co]) * bn2.inv_std[co];
+                        let d = k2a[co] * (b.dy2[o] - k2b[co] - xh * k2c[co]);
+                        dz2[q * C2P + co] = d;
+                        b.db2[co] += d;
+                    }
+                }
+                let m1 = &c.m1[j * POOL1_LEN..(j + 1) * POOL1_LEN];
+                dm1.fill(0.0);
+                for q in 0..Q2 {
+                    let idx = &plan.idx2[q];
+                    let dq = &dz2[q * C2P..(q + 1) * C2P];
+                    for t in 0..TAPS2 {
+                        let v = m1[idx[t] as usize];
+                        let w = &plan.w2t[t * C2P..(t + 1) * C2P];
+                        let dw = &mut b.dw2t[t * C2P..(t + 1) * C2P];
+                        let mut dot = 0.0f32;
+                        for l in 0..C2P {
+                            dw[l] += v * dq[l];
+                            dot += w[l] * dq[l];
+                        }
+                        dm1[idx[t] as usize] += dot;
+                    }
+                }
+                let dy1 = &mut b.dy1[j * C1 * P1..(j + 1) * C1 * P1];
+                let z1 = &c.z1[j * C1 * P1..(j + 1) * C1 * P1];
+                for (o, (&d, &m)) in dm1.iter().zip(m1).enumerate() {
+                    if m > 0.0 {
+                        let ch = o / (HP1 * HP1);
+                        let p = c.arg1[j * POOL1_LEN + o] as usize;
+                        dy1[ch * P1 + p] = d;
+                        let xh = (z1[ch * P1 + p] - bn1.mean[ch]) * bn1.inv_std[ch];
+                        b.sd1[ch] += f64::from(d);
+                        b.sdx1[ch] += f64::from(d) * f64::from(xh);
+                    }
+                }
+            }
+        });
+    let n1 = (n * H1 * H1) as f64;
+    let (sd1, sdx1) = sum_parts(parts.iter().map(|p| (&p.sd1, &p.sdx1)));
+    let mut k1a = [0.0f32; C1];
+    let mut k1b = [0.0f32; C1];
+    let mut k1c = [0.0f32; C1];
+    for c in 0..C1 {
+        k1a[c] = plan.g1[c] * bn1.inv_std[c];
+        k1b[c] = (sd1[c] / n1) as f32;
+        k1c[c] = (sdx1[c] / n1) as f32;
+    }
+    // Stage F: first batch norm backward and the first conv's weight gradient.
+    parts
+        .par_iter_mut()
+        .zip(chunks.par_iter())
+        .enumerate()
+        .for_each(|(ci, (b, c))| {
+            b.dw1 = vec![0.0; C1 * TAPS1];
+            let mut planes = vec![0.0f32; PLANES * PLANE];
+            let mut dz1 = vec![0.0f32; C1 * P1];
+            for j in 0..c.n {
+                let i = ci * CHUNK + j;
+                crop_to_planes(&crops[i * CROP_LEN..(i + 1) * CROP_LEN], &mut planes);
+                let z1 = &c.z1[j * C1 * P1..(j + 1) * C1 * P1];
+                let dy1 = &b.dy1[j * C1 * P1..(j + 1) * C1 * P1];
+                for ch in 0..C1 {
+                    for p in 0..P1 {
+                        let o = ch * P1 + p;
+                        dz1[o] = if valid_p1(p) {
+                            let xh = (z1[o] - bn1.mean[ch]) * bn1.inv_std[ch];
+                            k1a[ch] * (dy1[o] - k1b[ch] - xh * k1c[ch])
+                        } else {
+                            0.0
+                        };
+                    }
+                }
+                conv1::weight_grad(
+                    &plan.conv1,
+                    &planes,
+                    &dz1,
+                    &mut b.dw1,
+                    &mut b.db1,
+                    plan.path,
+                );
+            }
+        });
+    // Gather, in chunk order.
+    let mut grad = vec![0.0f64; N_PARAMS];
+    for b in &parts {
+        for (k, v) in b.dw1.iter().enumerate() {
+            grad[OFF_W1 + k] += f64::from(*v);
+        }
+        for c in 0..C1 {
+            grad[OFF_B1 + c] += f64::from(b.db1[c]);
+        }
+        for t in 0..TAPS2 {
+            for co in 0..C2 {
+                grad[OFF_W2 + co * TAPS2 + t] += f64::from(b.dw2t[t * C2P + co]);
+            }
+        }
+        for c in 0..C2 {
+            grad[OFF_B2 + c] += f64::from(b.db2[c]);
+        }
+    }
+    for c in 0..C1 {
+        grad[OFF_G1 + c] = sdx1[c];
+        grad[OFF_BE1 + c] = sd1[c];
+    }
+    for c in 0..C2 {
+        grad[OFF_G2 + c] = sdx2[c];
+        grad[OFF_BE2 + c] = sd2[c];
+    }
+    grad.into_iter().map(|v| v as f32).collect()
+}
+
+fn sum_parts<'a, const N: usize>(
+    parts: impl Iterator<Item = (&'a [f64; N], &'a [f64; N])>,
+) -> ([f64; N], [f64; N]) {
+    let mut a = [0.0f64; N];
+    let mut b = [0.0f64; N];
+    for (x, y) in parts {
+        for c in 0..N {
+            a[c] += x[c];
+            b[c] += y[c];
+        }
+    }
+    (a, b)
+}
+
+/// Runs the stack in training mode (batch statistics). With `track_grad`
+/// the op keeps its intermediates and candle's backward reaches `params`;
+/// without, it is a forward only (SB3 runs its actor in training mode under
+/// `no_grad` for the next observations). Returns the `[crops, 12]` features
+/// and the batch statistics for the running-statistics update.
+pub fn forward_train(
+    params: &Tensor,
+    crops: Arc<Vec<u8>>,
+    n: usize,
+    track_grad: bool,
+    path: KernelPath,
+) -> candle_core::Result<(Tensor, BatchStats)> {
+    let batch = Arc::new(Mutex::new(None));
+    let op = ConvStackOp {
+        crops,
+        n,
+        mode: BnMode::Train,
+        path,
+        keep: track_grad,
+        saved: Arc::new(Mutex::new(None)),
+        batch: batch.clone(),
+    };
+    let out = if track_grad {
+        params.apply_op1(op)?
+    } else {
+        params.apply_op1_no_bwd(&op)?
+    };
+    let stats = batch
+        .lock()
+        .expect("batch stats lock")
+        .take()
+        .ok_or_else(|| candle_core::Error::Msg("conv stack reported no batch statistics".into()))?;
+    Ok((out, stats))
+}
+
+/// Runs the stack in evaluation mode with the given running statistics; no
+/// gradient flows to `params`.
+pub fn forward_eval(
+    params: &Tensor,
+    crops: Arc<Vec<u8>>,
+    n: usize,
+    stats: &BnStats,
+    path: KernelPath,
+) -> candle_core::Result<Tensor> {
+    let op = ConvStackOp {
+        crops,
+        n,
+        mode: BnMode::Eval(stats.clone()),
+        path,
+        keep: false,
+        saved: Arc::new(Mutex::new(None)),
+        batch: Arc::new(Mutex::new(None)),
+    };
+    params.apply_op1_no_bwd(&op)
+}

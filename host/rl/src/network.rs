@@ -1,0 +1,377 @@
+//! The networks: the paper's object-centric attention encoder (or a plain
+//! flattening encoder for vector tasks), the squashed-Gaussian actor and the
+//! twin Q critic, with SB3's structure.
+//!
+//! Encoder (DESIGN.md §3; the research code's `AttentionFeatureExtractor`):
+//! per crop the fused convolution stack of [`crate::kernels`] (12 numbers),
+//! `Linear(12→12)+ReLU` (the research code has the ReLU), a token
+//! `features ‖ centre(2) ‖ in-hand(1) ‖ goal(2) ‖ index(1)` of 18, one-head
+//! self-attention (q, k, v without bias, output projection with bias, scores
+//! scaled by `1/√18`), then `Linear(6·18→6·18)+ReLU` and `Linear(→32)+ReLU`.
+//! Absent objects (present flag 0) are masked out as attention keys.
+
+use crate::kernels::{self, BnStats, KernelPath, geometry};
+use crate::params::Init;
+use candle_core::{D, Result, Tensor, Var};
+use std::sync::Arc;
+
+/// Features of one object token: 12 crop features + centre 2 + in-hand 1 +
+/// goal 2 + index 1.
+pub const TOKEN_DIM: usize = geometry::FEATURES + EXTRAS;
+/// Per-object values besides the crop: centre x, y, in-hand, goal pick, goal
+/// place, index.
+pub const EXTRAS: usize = 6;
+/// Output of the attention encoder (research code `features_dim=32`).
+pub const ATTENTION_FEATURES: usize = 32;
+
+/// A batch of observations as the networks take it.
+#[derive(Debug, Clone)]
+pub struct ObsBatch {
+    /// Number of observations.
+    pub batch: usize,
+    /// Crops as u8, `batch · objects` crops of [`geometry::CROP_LEN`] bytes
+    /// (empty for vector observations).
+    pub crops: Arc<Vec<u8>>,
+    /// `[batch, objects, 6]` per-object values for the attention encoder, or
+    /// `[batch, dim]` for vector observations.
+    pub extras: Tensor,
+    /// `[batch, 1, objects]` additive attention bias masking absent objects
+    /// as keys, or `None` when every object is present.
+    pub key_bias: Option<Tensor>,
+}
+
+/// Whether batch-norm layers use batch statistics (and learn running ones).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// Training mode with gradients to the encoder.
+    Train,
+    /// Training-mode statistics, no gradient to the encoder's parameters
+    /// (SB3's `no_grad` forwards of networks in training mode).
+    TrainNoGrad,
+    /// Evaluation mode: running statistics, no gradient.
+    Eval,
+}
+
+/// A fully connected layer `y = x Wᵀ + b`, PyTorch layout and initialisation
+/// (`U(±1/√in)` for weight and bias).
+#[derive(Debug, Clone)]
+pub struct Linear {
+    w: Var,
+    b: Option<Var>,
+}
+
+impl Linear {
+    /// Creates `name.weight` `[out, in]` and, if `bias`, `name.bias` `[out]`.
+    pub fn new(init: &mut Init, name: &str, inp: usize, out: usize, bias: bool) -> Result<Self> {
+        let bound = 1.0 / (inp as f32).sqrt();
+        let wv = init.uniform(inp * out, bound);
+        let w = init.add(&format!("{name}.weight"), wv, &[out, inp])?;
+        let b = if bias {
+            let bv = init.uniform(out, bound);
+            Some(init.add(&format!("{name}.bias"), bv, &[out])?)
+        } else {
+            None
+        };
+        Ok(Linear { w, b })
+    }
+
+    /// Applies the layer to `[rows, in]`.
+    pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        let y = x.matmul(&self.w.t()?)?;
+        match &self.b {
+            Some(b) => y.broadcast_add(b),
+            None => Ok(y),
+        }
+    }
+}
+
+/// A multilayer perceptron with ReLU after every hidden layer (SB3's `create_mlp`).
+#[derive(Debug, Clone)]
+pub struct Mlp {
+    layers: Vec<Linear>,
+    relu_last: bool,
+}
+
+impl Mlp {
+    /// Layers `dims[0] → dims[1] → …`; `relu_last` also puts a ReLU after the last.
+    pub fn new(init: &mut Init, name: &str, dims: &[usize], relu_last: bool) -> Result<Self> {
+        let layers = dims
+            .windows(2)
+            .enumerate()
+            .map(|(i, w)| Linear::new(init, &format!("{name}.{i}"), w[0], w[1], true))
+            .collect::<Result<_>>()?;
+        Ok(Mlp { layers, relu_last })
+    }
+
+    /// Applies the MLP to `[rows, dims[0]]`.
+    pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        let mut h = x.clone();
+        let n = self.layers.len();
+        for (i, l) in self.layers.iter().enumerate() {
+            h = l.forward(&h)?;
+            if i + 1 < n || self.relu_last {
+                h = h.relu()?;
+            }
+        }
+        Ok(h)
+    }
+}
+
+/// The paper's object-centric attention encoder.
+#[derive(Debug, Clone)]
+pub struct AttentionEncoder {
+    conv: Var,
+    fc1: Linear,
+    q: Linear,
+    k: Linear,
+    v: Linear,
+    o: Linear,
+    fc2: Linear,
+    fc3: Linear,
+    /// Batch-norm running statistics of the convolution stack.
+    pub running: BnStats,
+    objects: usize,
+    path: KernelPath,
+}
+
+fn conv_init(init: &mut Init) -> Vec<f32> {
+    use geometry::*;
+    let mut p = vec![0.0f32; N_PARAMS];
+    let b1 = 1.0 / (TAPS1 as f32).sqrt();
+    let b2 = 1.0 / (TAPS2 as f32).sqrt();
+    let w1 = init.uniform(C1 * TAPS1, b1);
+    p[OFF_W1..OFF_B1].copy_from_slice(&w1);
+    let bias1 = init.uniform(C1, b1);
+    p[OFF_B1..OFF_G1].copy_from_slice(&bias1);
+    p[OFF_G1..OFF_BE1].fill(1.0);
+    let w2 = init.uniform(C2 * TAPS2, b2);
+    p[OFF_W2..OFF_B2].copy_from_slice(&w2);
+    let bias2 = init.uniform(C2, b2);
+    p[OFF_B2..OFF_G2].copy_from_slice(&bias2);
+    p[OFF_G2..OFF_BE2].fill(1.0);
+    p
+}
+
+impl AttentionEncoder {
+    /// Creates the encoder for `objects` object slots.
+    pub fn new(init: &mut Init, objects: usize, path: KernelPath) -> Result<Self> {
+        let conv = conv_init(init);
+        let conv = init.add("conv_stack", conv, &[geometry::N_PARAMS])?;
+        let f = geometry::FEATURES;
+        Ok(AttentionEncoder {
+            conv,
+            fc1: Linear::new(init, "fc1", f, f, true)?,
+            q: Linear::new(init, "attn.q", TOKEN_DIM, TOKEN_DIM, false)?,
+            k: Linear::new(init, "attn.k", TOKEN_DIM, TOKEN_DIM, false)?,
+            v: Linear::new(init, "attn.v", TOKEN_DIM, TOKEN_DIM, false)?,
+            o: Linear::new(init, "attn.o", TOKEN_DIM, TOKEN_DIM, true)?,
+            fc2: Linear::new(init, "fc2", objects * TOKEN_DIM, objects * TOKEN_DIM, true)?,
+            fc3: Linear::new(init, "fc3", objects * TOKEN_DIM, ATTENTION_FEATURES, true)?,
+            running: BnStats::initial(),
+            objects,
+            path,
+        })
+    }
+
+    /// Encodes a batch into `[batch, 32]`; training modes update the running statistics.
+    pub fn forward(&mut self, obs: &ObsBatch, mode: Mode) -> Result<Tensor> {
+        let (b, n) = (obs.batch, self.objects);
+        let crops = b * n;
+        let feat = match mode {
+            Mode::Train | Mode::TrainNoGrad => {
+                let (f, stats) = kernels::forward_train(
+                    self.conv.as_tensor(),
+                    obs.crops.clone(),
+                    crops,
+                    mode == Mode::Train,
+                    self.path,
+                )?;
+                self.running.update_running(&stats);
+                f
+            }
+            Mode::Eval => kernels::forward_eval(
+                self.conv.as_tensor(),
+                obs.crops.clone(),
+                crops,
+                &self.running,
+                self.path,
+            )?,
+        };
+        let feat = self
+            .fc1
+            .forward(&feat)?
+            .relu()?
+            .reshape((b, n, geometry::FEATURES))?;
+        let tokens = Tensor::cat(&[&feat, &obs.extras], 2)?.reshape((crops, TOKEN_DIM))?;
+        let q = self.q.forward(&tokens)?.reshape((b, n, TOKEN_DIM))?;
+        let k = self.k.forward(&tokens)?.reshape((b, n, TOKEN_DIM))?;
+        let v = self.v.forward(&tokens)?.reshape((b, n, TOKEN_DIM))?;
+        let scale = 1.0 / (TOKEN_DIM as f64).sqrt();
+        let mut scores = (q.matmul(&k.t()?)? * scale)?;
+        if let Some(bias) = &obs.key_bias {
+            scores = scores.broadcast_add(bias)?;
+        }
+        let attn = candle_nn::ops::softmax(&scores, D::Minus1)?;
+        let mixed = attn.matmul(&v)?.reshape((crops, TOKEN_DIM))?;
+        let out = self.o.forward(&mixed)?.reshape((b, n * TOKEN_DIM))?;
+        let h = self.fc2.forward(&out)?.relu()?;
+        self.fc3.forward(&h)?.relu()
+    }
+}
+
+/// Which encoder a network uses.
+#[derive(Debug, Clone)]
+pub enum Encoder {
+    /// The paper's object-centric attention encoder.
+    Attention(Box<AttentionEncoder>),
+    /// Vector observations used as they are (SB3's `FlattenExtractor`).
+    Flat(usize),
+}
+
+impl Encoder {
+    /// Width of the encoder's output.
+    pub fn features(&self) -> usize {
+        match self {
+            Encoder::Attention(_) => ATTENTION_FEATURES,
+            Encoder::Flat(d) => *d,
+        }
+    }
+
+    /// Encodes a batch.
+    pub fn forward(&mut self, obs: &ObsBatch, mode: Mode) -> Result<Tensor> {
+        match self {
+            Encoder::Attention(e) => e.forward(obs, mode),
+            Encoder::Flat(_) => Ok(obs.extras.clone()),
+        }
+    }
+
+    /// Running batch-norm statistics, if the encoder has any.
+    pub fn running(&self) -> Option<&BnStats> {
+        match self {
+            Encoder::Attention(e) => Some(&e.running),
+            Encoder::Flat(_) => None,
+        }
+    }
+
+    /// Mutable running batch-norm statistics, if the encoder has any.
+    pub fn running_mut(&mut self) -> Option<&mut BnStats> {
+        match self {
+            Encoder::Attention(e) => Some(&mut e.running),
+            Encoder::Flat(_) => None,
+        }
+    }
+}
+
+/// What kind of encoder to build.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EncoderSpec {
+    /// The attention encoder over `objects` slots.
+    Attention {
+        /// Object slots.
+        objects: usize,
+    },
+    /// A flat vector of `dim` values.
+    Flat {
+        /// Observation dimension.
+        dim: usize,
+    },
+}
+
+impl EncoderSpec {
+    fn build(self, init: &mut Init, path: KernelPath) -> Result<Encoder> {
+        Ok(match self {
+            EncoderSpec::Attention { objects } => {
+                Encoder::Attention(Box::new(AttentionEncoder::new(init, objects, path)?))
+            }
+            EncoderSpec::Flat { dim } => Encoder::Flat(dim),
+        })
+    }
+}
+
+/// SB3's squashed-Gaussian actor: encoder → MLP → mean and log-std heads.
+#[derive(Debug, Clone)]
+pub struct Actor {
+    /// The actor's own encoder.
+    pub encoder: Encoder,
+    latent: Mlp,
+    mu: Linear,
+    log_std: Linear,
+}
+
+/// SB3's `LOG_STD_MIN`.
+pub const LOG_STD_MIN: f64 = -20.0;
+/// SB3's `LOG_STD_MAX`.
+pub const LOG_STD_MAX: f64 = 2.0;
+
+impl Actor {
+    /// Builds the actor; parameters go to `init`'s set under its prefix.
+    pub fn new(
+        init: &mut Init,
+        spec: EncoderSpec,
+        net_arch: &[usize],
+        action_dim: usize,
+        path: KernelPath,
+    ) -> Result<Self> {
+        let encoder = spec.build(init, path)?;
+        let mut dims = vec![encoder.features()];
+        dims.extend_from_slice(net_arch);
+        let latent = Mlp::new(init, "latent_pi", &dims, true)?;
+        let last = *dims.last().expect("dims has the input width");
+        Ok(Actor {
+            encoder,
+            latent,
+            mu: Linear::new(init, "mu", last, action_dim, true)?,
+            log_std: Linear::new(init, "log_std", last, action_dim, true)?,
+        })
+    }
+
+    /// Mean and clamped log-std of the pre-squash Gaussian, each `[batch, action_dim]`.
+    pub fn forward(&mut self, obs: &ObsBatch, mode: Mode) -> Result<(Tensor, Tensor)> {
+        let f = self.encoder.forward(obs, mode)?;
+        let h = self.latent.forward(&f)?;
+        let mu = self.mu.forward(&h)?;
+        let log_std = self.log_std.forward(&h)?.clamp(LOG_STD_MIN, LOG_STD_MAX)?;
+        Ok((mu, log_std))
+    }
+}
+
+/// SB3's continuous critic: one encoder shared by the twin Q heads.
+#[derive(Debug, Clone)]
+pub struct Critic {
+    /// The critic's encoder (shared by both Q heads).
+    pub encoder: Encoder,
+    q: [Mlp; 2],
+}
+
+impl Critic {
+    /// Builds the critic; parameters go to `init`'s set under its prefix.
+    pub fn new(
+        init: &mut Init,
+        spec: EncoderSpec,
+        net_arch: &[usize],
+        action_dim: usize,
+        path: KernelPath,
+    ) -> Result<Self> {
+        let encoder = spec.build(init, path)?;
+        let mut dims = vec![encoder.features() + action_dim];
+        dims.extend_from_slice(net_arch);
+        dims.push(1);
+        let q0 = Mlp::new(init, "qf0", &dims, false)?;
+        let q1 = Mlp::new(init, "qf1", &dims, false)?;
+        Ok(Critic {
+            encoder,
+            q: [q0, q1],
+        })
+    }
+
+    /// Encoder features of a batch.
+    pub fn features(&mut self, obs: &ObsBatch, mode: Mode) -> Result<Tensor> {
+        self.encoder.forward(obs, mode)
+    }
+
+    /// Both Q values `[batch, 1]` from features and actions.
+    pub fn q_values(&self, features: &Tensor, actions: &Tensor) -> Result<[Tensor; 2]> {
+        let x = Tensor::cat(&[features, actions], 1)?;
+        Ok([self.q[0].forward(&x)?, self.q[1].forward(&x)?])
+    }
+}
