@@ -41,18 +41,25 @@ impl RepairCounts {
 
 /// Draws a point `(u, v)` in crop pixel coordinates (column, row; in
 /// `[0, CROP_SIZE)`) from `map`, repairing it as the module docs say.
-pub fn sample_point(map: &AffordanceMap, rng: &mut impl Rng, counts: &mut RepairCounts) -> (f32, f32) {
+pub fn sample_point(
+    map: &AffordanceMap,
+    rng: &mut impl Rng,
+    counts: &mut RepairCounts,
+) -> (f32, f32) {
     counts.maps += 1;
     let n = CROP_SIZE * CROP_SIZE;
     let mut w: Vec<f64>;
-    if map.width as usize != CROP_SIZE || map.height as usize != CROP_SIZE || map.values.len() != n {
+    if map.width as usize != CROP_SIZE || map.height as usize != CROP_SIZE || map.values.len() != n
+    {
         counts.shape += 1;
         w = vec![1.0; n];
     } else {
         w = map.values.iter().map(|&v| f64::from(v)).collect();
         if w.iter().any(|v| !v.is_finite()) {
             counts.non_finite += 1;
-            w.iter_mut().filter(|v| !v.is_finite()).for_each(|v| *v = 0.0);
+            w.iter_mut()
+                .filter(|v| !v.is_finite())
+                .for_each(|v| *v = 0.0);
         }
         if w.iter().any(|&v| v < 0.0) {
             counts.negative += 1;

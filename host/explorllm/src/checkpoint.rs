@@ -1,1 +1,176 @@
-//! todo
+//! Checkpoints: a folder per checkpoint holding the learner's own state
+//! (`learner.bin`, from `Algorithm::save_state`), the loop's state
+//! (`loop.json`) and the run's config (`config.toml`). A checkpoint folder
+//! is written under a temporary name and renamed into place, and the
+//! `latest` pointer is replaced atomically too, so a kill at any moment
+//! leaves either the old or the new checkpoint, never half of one.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Serialize, de::DeserializeOwned};
+
+use crate::error::{Error, Result};
+
+/// File of the learner state inside a checkpoint.
+pub const LEARNER_FILE: &str = "learner.bin";
+/// File of the loop state inside a checkpoint.
+pub const LOOP_FILE: &str = "loop.json";
+/// File of the config inside a checkpoint.
+pub const CONFIG_FILE: &str = "config.toml";
+/// Checkpoints kept besides `final` (older ones are deleted).
+pub const KEEP: usize = 2;
+
+/// Writes `bytes` to `path` through a temporary sibling, fsync and rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    use std::io::Write;
+    let tmp = path.with_extension(format!(
+        "{}tmp",
+        path.extension()
+            .map(|e| format!("{}.", e.to_string_lossy()))
+            .unwrap_or_default()
+    ));
+    let mut f = std::fs::File::create(&tmp).map_err(|e| Error::io("cannot create", &tmp, e))?;
+    f.write_all(bytes)
+        .map_err(|e| Error::io("cannot write", &tmp, e))?;
+    f.sync_all()
+        .map_err(|e| Error::io("cannot sync", &tmp, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| Error::io("cannot rename into", path, e))
+}
+
+/// Writes a checkpoint named `name` under `root` (e.g. `run/checkpoints`),
+/// points `latest` at it unless `name` is `final`, and prunes old ones.
+pub fn save<L: Serialize>(
+    root: &Path,
+    name: &str,
+    learner: &[u8],
+    loop_state: &L,
+    config_toml: &str,
+) -> Result<PathBuf> {
+    std::fs::create_dir_all(root).map_err(|e| Error::io("cannot create", root, e))?;
+    let dir = root.join(name);
+    let tmp = root.join(format!(".{name}.tmp"));
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp).map_err(|e| Error::io("cannot remove", &tmp, e))?;
+    }
+    std::fs::create_dir_all(&tmp).map_err(|e| Error::io("cannot create", &tmp, e))?;
+    let json = serde_json::to_vec_pretty(loop_state).map_err(|e| Error::Checkpoint {
+        path: dir.clone(),
+        message: format!("cannot serialise the loop state: {e}"),
+    })?;
+    write_atomic(&tmp.join(LEARNER_FILE), learner)?;
+    write_atomic(&tmp.join(LOOP_FILE), &json)?;
+    write_atomic(&tmp.join(CONFIG_FILE), config_toml.as_bytes())?;
+    if dir.exists() {
+        std::fs::remove_dir_all(&dir).map_err(|e| Error::io("cannot replace", &dir, e))?;
+    }
+    std::fs::rename(&tmp, &dir).map_err(|e| Error::io("cannot rename into", &dir, e))?;
+    if name != "final" {
+        write_atomic(&root.join("latest"), name.as_bytes())?;
+        prune(root)?;
+    }
+    Ok(dir)
+}
+
+fn prune(root: &Path) -> Result<()> {
+    let mut steps: Vec<String> = std::fs::read_dir(root)
+        .map_err(|e| Error::io("cannot list", root, e))?
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .filter(|n| n.starts_with("step-"))
+        .collect();
+    steps.sort();
+    if steps.len() > KEEP {
+        for n in &steps[..steps.len() - KEEP] {
+            let p = root.join(n);
+            std::fs::remove_dir_all(&p).map_err(|e| Error::io("cannot remove", &p, e))?;
+        }
+    }
+    Ok(())
+}
+
+/// The name of a periodic checkpoint at `step` (sorts by step).
+pub fn step_name(step: u64) -> String {
+    format!("step-{step:012}")
+}
+
+/// The newest periodic checkpoint under `root`, if any.
+pub fn latest(root: &Path) -> Option<PathBuf> {
+    let name = std::fs::read_to_string(root.join("latest")).ok()?;
+    let dir = root.join(name.trim());
+    dir.join(LOOP_FILE).exists().then_some(dir)
+}
+
+/// Resolves what a user passed to `eval`: a checkpoint folder, or a run
+/// folder (its `checkpoints/final`, else its latest checkpoint).
+pub fn resolve(path: &Path) -> Result<PathBuf> {
+    if path.join(LOOP_FILE).exists() {
+        return Ok(path.to_path_buf());
+    }
+    let root = path.join("checkpoints");
+    if root.join("final").join(LOOP_FILE).exists() {
+        return Ok(root.join("final"));
+    }
+    latest(&root).ok_or_else(|| Error::Checkpoint {
+        path: path.to_path_buf(),
+        message: "is neither a checkpoint folder (with loop.json) nor a run folder with checkpoints; pass the --out folder of `explorllm train` or one of its checkpoints/*".into(),
+    })
+}
+
+/// A loaded checkpoint.
+pub struct Loaded<L> {
+    /// Its folder.
+    pub dir: PathBuf,
+    /// The learner state bytes.
+    pub learner: Vec<u8>,
+    /// The loop state.
+    pub loop_state: L,
+    /// The config text.
+    pub config_toml: String,
+}
+
+/// Reads a checkpoint folder.
+pub fn load<L: DeserializeOwned>(dir: &Path) -> Result<Loaded<L>> {
+    let read =
+        |f: &str| std::fs::read(dir.join(f)).map_err(|e| Error::io("cannot read", dir.join(f), e));
+    let learner = read(LEARNER_FILE)?;
+    let loop_state = serde_json::from_slice(&read(LOOP_FILE)?).map_err(|e| Error::Checkpoint {
+        path: dir.to_path_buf(),
+        message: format!("loop.json is corrupt or from another version: {e}"),
+    })?;
+    let config_toml = String::from_utf8(read(CONFIG_FILE)?).map_err(|_| Error::Checkpoint {
+        path: dir.to_path_buf(),
+        message: "config.toml is not UTF-8".into(),
+    })?;
+    Ok(Loaded {
+        dir: dir.to_path_buf(),
+        learner,
+        loop_state,
+        config_toml,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn save_load_latest_and_prune() {
+        let t = tempfile::tempdir().unwrap();
+        let root = t.path().join("checkpoints");
+        for s in [10u64, 20, 30] {
+            save(&root, &step_name(s), &[s as u8], &s, "name = 'x'").unwrap();
+        }
+        let l = latest(&root).unwrap();
+        assert!(l.ends_with(step_name(30)));
+        let c: Loaded<u64> = load(&l).unwrap();
+        assert_eq!((c.learner, c.loop_state), (vec![30u8], 30));
+        assert!(
+            !root.join(step_name(10)).exists(),
+            "old checkpoints are pruned"
+        );
+        assert_eq!(resolve(t.path()).unwrap(), l);
+        save(&root, "final", &[1], &1u64, "").unwrap();
+        assert!(resolve(t.path()).unwrap().ends_with("final"));
+        assert!(resolve(&t.path().join("nope")).is_err());
+    }
+}

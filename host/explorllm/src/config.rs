@@ -495,7 +495,10 @@ impl ExperimentConfig {
             ));
         }
         if self.planner.steps_per_command == 0 {
-            return Err(bad("planner.steps_per_command", "must be at least 1".into()));
+            return Err(bad(
+                "planner.steps_per_command",
+                "must be at least 1".into(),
+            ));
         }
         if !matches!(self.perception.plugin, PluginSpec::Builtin(_)) {
             return Err(bad(

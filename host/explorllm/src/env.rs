@@ -4,7 +4,7 @@
 use std::sync::Arc;
 
 use explorllm_api::{
-    Detector, Goal, LastAction, ObjectKind, Primitive, PolicyState, SimBackend, SimObservation,
+    Detector, Goal, LastAction, ObjectKind, PolicyState, Primitive, SimBackend, SimObservation,
     StepError, StepResult, TaskConfig, TaskKind,
 };
 
@@ -93,10 +93,12 @@ impl Env {
 
     fn perceive(&mut self, goal: Goal) -> Result<Perceived> {
         let labels = self.perception.labels(&self.obs);
-        let detections = self
-            .detector
-            .detect(&self.obs, &labels)
-            .map_err(|e| Error::plugin(format!("detector.detect at episode step {}", self.obs.step), e))?;
+        let detections = self.detector.detect(&self.obs, &labels).map_err(|e| {
+            Error::plugin(
+                format!("detector.detect at episode step {}", self.obs.step),
+                e,
+            )
+        })?;
         self.perception
             .perceive(&self.obs, &detections, goal)
             .map_err(|e| Error::plugin("building the observation", e))
@@ -208,7 +210,9 @@ impl Env {
                 o[i].kind == ObjectKind::Letter
                     && self.task.task == TaskKind::LongHorizon
                     && o.iter().enumerate().any(|(j, b)| {
-                        b.kind == ObjectKind::Bowl && b.color == o[i].color && self.letter_in_bowl(i as u32, j as u32)
+                        b.kind == ObjectKind::Bowl
+                            && b.color == o[i].color
+                            && self.letter_in_bowl(i as u32, j as u32)
                     })
             })
             .collect()

@@ -1,1 +1,515 @@
-//! todo
+//! Evaluation in one harness for the agent and the paper's baselines
+//! (Table 1 and Table 3 columns: overall success rate and low-level error
+//! rate).
+//!
+//! Methods:
+//! - `agent`: the learner's deterministic action at every step.
+//! - `cap`: the exploration policy alone (ε = 1; Code as Policies), with
+//!   the residual sampled from its affordance map exactly as in training.
+//! - `socratic`: the planner splits the LH instruction into SH commands once;
+//!   each is executed by the SH agent (goal flags set from the command) for
+//!   up to `steps_per_command` steps or until it places (Socratic Models).
+//! - `inner-monologue`: the same, with a success check after each command
+//!   (is the letter's detected centre inside the bowl's detected box?) and
+//!   re-planning over the letters not yet placed (Inner Monologue).
+//!
+//! Rates: an episode *succeeds* when the simulator reports success; the
+//! *low-level error rate* is the fraction of episodes that failed and had at
+//! least one low-level error step (right object and primitive, but the pick
+//! did not attach or the place missed); the *high-level error rate* is the
+//! fraction of failed episodes with high-level but no low-level errors.
+//! With these definitions success + low-level + high-level ≤ 1, as in the
+//! paper's Table 1.
+
+use std::time::Instant;
+
+use explorllm_api::{Algorithm, ExplorationPolicy, Primitive, StepError, TaskConfig, TaskKind};
+use serde::{Deserialize, Serialize};
+
+use crate::affordance::RepairCounts;
+use crate::env::Env;
+use crate::error::{Error, Result};
+use crate::explore::exploration_action;
+use crate::planner::Planner;
+use crate::rng::{derive_seed, stream};
+
+/// Which method to evaluate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// The trained agent, deterministic.
+    Agent,
+    /// The exploration policy alone.
+    Cap,
+    /// Socratic Models: plan once, SH agent executes.
+    Socratic,
+    /// Inner Monologue: plan, execute, check, re-plan.
+    InnerMonologue,
+}
+
+impl Method {
+    /// Parses `agent`, `cap`, `socratic` or `inner-monologue`.
+    pub fn parse(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "agent" => Ok(Method::Agent),
+            "cap" => Ok(Method::Cap),
+            "socratic" => Ok(Method::Socratic),
+            "inner-monologue" | "im" => Ok(Method::InnerMonologue),
+            _ => Err(format!(
+                "unknown method `{s}`; use agent, cap, socratic or inner-monologue"
+            )),
+        }
+    }
+
+    /// The kebab-case name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Method::Agent => "agent",
+            Method::Cap => "cap",
+            Method::Socratic => "socratic",
+            Method::InnerMonologue => "inner-monologue",
+        }
+    }
+}
+
+/// What to evaluate on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EvalSpec {
+    /// The task (its `max_steps` is the evaluation cap: 5 for SH in the paper).
+    pub task: TaskConfig,
+    /// Episodes (paper: 50).
+    pub episodes: u32,
+    /// Seed of the evaluation episodes (the same for every method, so all
+    /// methods meet the same scenes).
+    pub seed: u64,
+    /// Steps per SH command for the planner baselines.
+    pub steps_per_command: u32,
+}
+
+/// One evaluation episode.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct EpisodeOutcome {
+    /// The simulator reported success.
+    pub success: bool,
+    /// Steps with a low-level error.
+    pub low_level_errors: u32,
+    /// Steps with a high-level error.
+    pub high_level_errors: u32,
+    /// Steps taken.
+    pub steps: u32,
+    /// Sum of rewards.
+    pub ret: f64,
+}
+
+/// The result of one evaluation (one JSON line of `explorllm eval --json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EvalReport {
+    /// What was evaluated, e.g. `ExploRLLM (20%)`, `CaP`.
+    pub method: String,
+    /// The harness mode.
+    pub mode: Method,
+    /// `sh` or `lh`.
+    pub task: String,
+    /// `no` or `ao`.
+    pub init: String,
+    /// `seen` or `unseen`.
+    pub colors: String,
+    /// `seen` or `unseen`.
+    pub letters: String,
+    /// The detector used.
+    pub detector: String,
+    /// Episodes run.
+    pub episodes: u32,
+    /// Overall success rate.
+    pub success_rate: f64,
+    /// Low-level error rate (see the module docs).
+    pub low_level_error_rate: f64,
+    /// High-level error rate (see the module docs).
+    pub high_level_error_rate: f64,
+    /// Mean episode return.
+    pub mean_return: f64,
+    /// Mean steps per episode.
+    pub mean_steps: f64,
+    /// Exploration-policy calls that failed (CaP only).
+    pub policy_faults: u64,
+    /// Affordance maps that needed repair (CaP only).
+    pub map_repairs: u64,
+    /// Seed of the evaluation episodes.
+    pub eval_seed: u64,
+    /// The checkpoint evaluated, if any.
+    pub checkpoint: Option<String>,
+    /// Training steps of that checkpoint.
+    pub train_step: Option<u64>,
+    /// ε the agent was trained with.
+    pub epsilon: Option<f64>,
+    /// Training seed of the agent.
+    pub train_seed: Option<u64>,
+    /// Wall time of the evaluation, seconds.
+    pub wall_s: f64,
+}
+
+impl EvalReport {
+    /// A Markdown table of this report.
+    pub fn markdown(&self) -> String {
+        format!(
+            "| method | task | init | colours | letters | detector | episodes | success | low-level err | high-level err | mean return |\n\
+             |---|---|---|---|---|---|---|---|---|---|---|\n\
+             | {} | {} | {} | {} | {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.3} |\n",
+            self.method,
+            self.task.to_uppercase(),
+            self.init.to_uppercase(),
+            self.colors,
+            self.letters,
+            self.detector,
+            self.episodes,
+            self.success_rate,
+            self.low_level_error_rate,
+            self.high_level_error_rate,
+            self.mean_return
+        )
+    }
+}
+
+/// The parts an evaluation may need besides the environment.
+pub struct Actors<'a> {
+    /// The learner (agent, socratic, inner-monologue).
+    pub learner: Option<&'a mut (dyn Algorithm + 'static)>,
+    /// The exploration policy (cap).
+    pub policy: Option<&'a mut (dyn ExplorationPolicy + 'static)>,
+    /// The planner (socratic, inner-monologue).
+    pub planner: Option<&'a mut (dyn Planner + 'static)>,
+}
+
+fn task_str(t: &TaskConfig) -> [String; 4] {
+    let s = |x: explorllm_api::Split| match x {
+        explorllm_api::Split::Seen => "seen",
+        explorllm_api::Split::Unseen => "unseen",
+    };
+    [
+        match t.task {
+            TaskKind::ShortHorizon => "sh",
+            TaskKind::LongHorizon => "lh",
+        }
+        .into(),
+        match t.init {
+            explorllm_api::InitMode::NoOverlap => "no",
+            explorllm_api::InitMode::AllowOverlap => "ao",
+        }
+        .into(),
+        s(t.colors).into(),
+        s(t.letters).into(),
+    ]
+}
+
+/// Runs `spec.episodes` episodes of `method` and aggregates them.
+pub fn evaluate(
+    method: Method,
+    env: &mut Env,
+    actors: Actors<'_>,
+    spec: &EvalSpec,
+    method_name: &str,
+    detector: &str,
+) -> Result<EvalReport> {
+    let t0 = Instant::now();
+    env.set_task(spec.task.clone());
+    let Actors {
+        mut learner,
+        mut policy,
+        mut planner,
+    } = actors;
+    let need = |what: &str| {
+        Error::Usage(format!(
+            "evaluation mode `{}` needs {what}",
+            method.as_str()
+        ))
+    };
+    if matches!(method, Method::Socratic | Method::InnerMonologue)
+        && spec.task.task != TaskKind::LongHorizon
+    {
+        return Err(Error::Usage(format!(
+            "`{}` splits the long-horizon instruction; run it with --task lh",
+            method.as_str()
+        )));
+    }
+    let mut rng = stream(spec.seed, "eval-cap");
+    let mut repairs = RepairCounts::default();
+    let mut faults = 0u64;
+    let mut outcomes = Vec::with_capacity(spec.episodes as usize);
+    for k in 0..spec.episodes {
+        env.reset(derive_seed(spec.seed, "eval-episode", u64::from(k)))?;
+        let mut o = EpisodeOutcome::default();
+        let max = spec.task.max_steps;
+        let record = |o: &mut EpisodeOutcome, r: &explorllm_api::StepResult| {
+            o.steps += 1;
+            o.ret += f64::from(r.reward);
+            o.success |= r.info.success;
+            match r.info.error {
+                StepError::LowLevel => o.low_level_errors += 1,
+                StepError::HighLevel => o.high_level_errors += 1,
+                StepError::None => {}
+            }
+            r.terminated || r.truncated
+        };
+        match method {
+            Method::Agent => {
+                let l = learner
+                    .as_deref_mut()
+                    .ok_or_else(|| need("a learner checkpoint"))?;
+                while o.steps < max {
+                    let a = l
+                        .act(&env.perceived().agent, true)
+                        .map_err(|e| Error::plugin("learner.act (evaluation)", e))?;
+                    let s = env.step(&a)?;
+                    if record(&mut o, &s.result) {
+                        break;
+                    }
+                }
+            }
+            Method::Cap => {
+                let p = policy
+                    .as_deref_mut()
+                    .ok_or_else(|| need("an exploration policy"))?;
+                while o.steps < max {
+                    let state = env.policy_state();
+                    let a = match exploration_action(
+                        p,
+                        env.perception(),
+                        env.perceived(),
+                        &state,
+                        &mut rng,
+                        &mut repairs,
+                    ) {
+                        Ok((_, a)) => a,
+                        Err(_) => {
+                            // A failed policy call ends the episode as a failure.
+                            faults += 1;
+                            o.high_level_errors += 1;
+                            break;
+                        }
+                    };
+                    let s = env.step(&a)?;
+                    if record(&mut o, &s.result) {
+                        break;
+                    }
+                }
+            }
+            Method::Socratic | Method::InnerMonologue => {
+                let l = learner
+                    .as_deref_mut()
+                    .ok_or_else(|| need("a short-horizon agent checkpoint"))?;
+                let pl = planner.as_deref_mut().ok_or_else(|| need("a planner"))?;
+                let instruction = env.observation().instruction.clone();
+                let n = env.perceived().objects.len();
+                let mut queue: std::collections::VecDeque<String> = pl
+                    .plan(&instruction, &env.perceived().objects, &vec![false; n])
+                    .map_err(|e| Error::plugin("planner.plan", e))?
+                    .into();
+                let mut done = false;
+                let mut replans = 0;
+                while !done && o.steps < max {
+                    let Some(cmd) = queue.pop_front() else {
+                        if method == Method::InnerMonologue && replans < max {
+                            replans += 1;
+                            let placed = env.placed_letters();
+                            queue = pl
+                                .plan(&instruction, &env.perceived().objects, &placed)
+                                .map_err(|e| Error::plugin("planner.plan (re-plan)", e))?
+                                .into();
+                            if queue.is_empty() {
+                                break;
+                            }
+                            continue;
+                        }
+                        break;
+                    };
+                    let goal = env.interpret(&cmd)?;
+                    env.set_goal(goal);
+                    for _ in 0..spec.steps_per_command {
+                        if o.steps >= max {
+                            break;
+                        }
+                        let a = l
+                            .act(&env.perceived().agent, true)
+                            .map_err(|e| Error::plugin("learner.act (evaluation)", e))?;
+                        let s = env.step(&a)?;
+                        if record(&mut o, &s.result) {
+                            done = true;
+                            break;
+                        }
+                        if s.decoded.primitive == Primitive::Place {
+                            break;
+                        }
+                    }
+                    if method == Method::InnerMonologue && !done {
+                        let ok = match (goal.pick, goal.place) {
+                            (Some(p), Some(q)) => env.letter_in_bowl(p, q),
+                            _ => false,
+                        };
+                        if !ok {
+                            replans += 1;
+                            let placed = env.placed_letters();
+                            queue = pl
+                                .plan(&instruction, &env.perceived().objects, &placed)
+                                .map_err(|e| Error::plugin("planner.plan (re-plan)", e))?
+                                .into();
+                        }
+                    }
+                }
+            }
+        }
+        outcomes.push(o);
+    }
+    let n = outcomes.len().max(1) as f64;
+    let rate =
+        |f: &dyn Fn(&EpisodeOutcome) -> bool| outcomes.iter().filter(|o| f(o)).count() as f64 / n;
+    let [task, init, colors, letters] = task_str(&spec.task);
+    Ok(EvalReport {
+        method: method_name.to_string(),
+        mode: method,
+        task,
+        init,
+        colors,
+        letters,
+        detector: detector.to_string(),
+        episodes: spec.episodes,
+        success_rate: rate(&|o| o.success),
+        low_level_error_rate: rate(&|o| !o.success && o.low_level_errors > 0),
+        high_level_error_rate: rate(&|o| {
+            !o.success && o.low_level_errors == 0 && o.high_level_errors > 0
+        }),
+        mean_return: outcomes.iter().map(|o| o.ret).sum::<f64>() / n,
+        mean_steps: outcomes.iter().map(|o| f64::from(o.steps)).sum::<f64>() / n,
+        policy_faults: faults,
+        map_repairs: repairs.repaired(),
+        eval_seed: spec.seed,
+        checkpoint: None,
+        train_step: None,
+        epsilon: None,
+        train_seed: None,
+        wall_s: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// Which detector `explorllm eval --detector` means.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DetectorChoice {
+    /// The config's training detector (`[detector]`: ground truth, with its noise).
+    Gt,
+    /// The config's evaluation detector (`[eval.detector]`: the pixel detector).
+    Pixel,
+}
+
+/// One `explorllm eval` request.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EvalRequest {
+    /// The method.
+    pub method: Method,
+    /// The task to evaluate on.
+    pub task: crate::config::TaskName,
+    /// NO or AO.
+    pub init: crate::config::InitName,
+    /// Colour split.
+    pub colors: crate::config::SplitName,
+    /// Letter split.
+    pub letters: crate::config::SplitName,
+    /// Episodes.
+    pub episodes: u32,
+    /// Detector.
+    pub detector: DetectorChoice,
+    /// Seed of the evaluation episodes.
+    pub seed: u64,
+    /// Step cap; `None` = the config's evaluation cap for the task.
+    pub max_steps: Option<u32>,
+}
+
+/// Where `eval` reads its agent and config from.
+pub enum EvalSource<'a> {
+    /// A checkpoint folder, or a run folder (its final or latest checkpoint).
+    Checkpoint(&'a std::path::Path),
+    /// A config file only (CaP needs no learner).
+    Config(&'a std::path::Path),
+}
+
+/// Evaluates a checkpoint (or, for CaP, just a config's policy).
+pub fn eval_request(source: EvalSource<'_>, registry: &crate::plugins::Registry, req: &EvalRequest) -> Result<EvalReport> {
+    use crate::checkpoint;
+    use crate::config::ExperimentConfig;
+    use crate::train::{LoopState, build_env, build_learner, method_name};
+    let (config, loaded) = match source {
+        EvalSource::Checkpoint(p) => {
+            let dir = checkpoint::resolve(p)?;
+            let c: checkpoint::Loaded<LoopState> = checkpoint::load(&dir)?;
+            let config = ExperimentConfig::parse(&c.config_toml, &dir.join(checkpoint::CONFIG_FILE))?;
+            (config, Some(c))
+        }
+        EvalSource::Config(p) => (ExperimentConfig::load(p)?, None),
+    };
+    let detector = match req.detector {
+        DetectorChoice::Gt => config.detector.clone(),
+        DetectorChoice::Pixel => config.eval.detector.clone().ok_or_else(|| {
+            Error::Usage("--detector pixel needs an [eval.detector] section in the run's config".into())
+        })?,
+    };
+    let task = explorllm_api::TaskConfig {
+        task: req.task.kind(),
+        init: req.init.mode(),
+        colors: req.colors.split(),
+        letters: req.letters.split(),
+        max_steps: req.max_steps.unwrap_or_else(|| config.task.eval_steps(req.task)),
+    };
+    let mut env = build_env(&config, registry, task.clone(), &detector)?;
+    let spec = EvalSpec {
+        task,
+        episodes: req.episodes,
+        seed: req.seed,
+        steps_per_command: config.planner.steps_per_command,
+    };
+    let mut learner = None;
+    if req.method != Method::Cap {
+        let c = loaded.as_ref().ok_or_else(|| {
+            Error::Usage(format!("mode `{}` needs a checkpoint, not a config file", req.method.as_str()))
+        })?;
+        let mut l = build_learner(&config, registry)?;
+        l.load_state(&c.learner)
+            .map_err(|e| Error::plugin(format!("learner.load_state from {}", c.dir.display()), e))?;
+        learner = Some(l);
+    }
+    let mut policy = if req.method == Method::Cap {
+        Some(registry.policy(&config.policy.plugin, &config.policy.settings_text(&[]))?)
+    } else {
+        None
+    };
+    let mut planner = if matches!(req.method, Method::Socratic | Method::InnerMonologue) {
+        Some(registry.planner(&config.planner.plugin)?)
+    } else {
+        None
+    };
+    let name = match req.method {
+        Method::Agent => method_name(config.train.epsilon),
+        Method::Cap => "CaP".to_string(),
+        Method::Socratic => "Socratic Models + ExploRLLM".to_string(),
+        Method::InnerMonologue => "Inner Monologue + ExploRLLM".to_string(),
+    };
+    let mut rep = evaluate(
+        req.method,
+        &mut env,
+        Actors {
+            learner: learner.as_deref_mut(),
+            policy: policy.as_deref_mut(),
+            planner: planner.as_deref_mut(),
+        },
+        &spec,
+        &name,
+        &detector.plugin.to_string(),
+    )?;
+    if let Some(c) = &loaded
+        && req.method != Method::Cap
+    {
+        rep.checkpoint = Some(c.dir.display().to_string());
+        rep.train_step = Some(c.loop_state.step);
+        rep.epsilon = Some(config.train.epsilon);
+        rep.train_seed = Some(config.train.seed);
+    }
+    Ok(rep)
+}

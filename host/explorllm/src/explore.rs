@@ -80,7 +80,9 @@ pub struct ExploreCounts {
 
 /// A uniformly random 9-D action in [-1, 1].
 pub fn random_action(rng: &mut ChaCha8Rng) -> Vec<f32> {
-    (0..ACTION_DIM).map(|_| rng.random_range(-1.0f32..=1.0)).collect()
+    (0..ACTION_DIM)
+        .map(|_| rng.random_range(-1.0f32..=1.0))
+        .collect()
 }
 
 /// An exploration action: the high level picks `(k, i)`, the residual is

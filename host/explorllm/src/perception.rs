@@ -84,7 +84,11 @@ pub trait Perception: Send {
     }
 
     /// Interprets an instruction into a goal over the objects in view.
-    fn interpret(&mut self, instruction: &str, objects: &[PolicyObject]) -> Result<Goal, PluginError>;
+    fn interpret(
+        &mut self,
+        instruction: &str,
+        objects: &[PolicyObject],
+    ) -> Result<Goal, PluginError>;
 
     /// Builds the observation from a frame, its detections and the goal.
     fn perceive(
@@ -111,7 +115,11 @@ pub struct BasicPerception;
 pub const PLACE_THRESHOLD: f32 = 0.5;
 
 impl Perception for BasicPerception {
-    fn interpret(&mut self, instruction: &str, objects: &[PolicyObject]) -> Result<Goal, PluginError> {
+    fn interpret(
+        &mut self,
+        instruction: &str,
+        objects: &[PolicyObject],
+    ) -> Result<Goal, PluginError> {
         interpret_template(instruction, objects)
     }
 
@@ -149,7 +157,9 @@ impl Perception for BasicPerception {
             let det = truth.and_then(|t| {
                 detections
                     .iter()
-                    .filter(|d| d.label == t.label && d.centre.x.is_finite() && d.centre.y.is_finite())
+                    .filter(|d| {
+                        d.label == t.label && d.centre.x.is_finite() && d.centre.y.is_finite()
+                    })
                     .max_by(|a, b| a.score.total_cmp(&b.score))
             });
             let (centre, bbox, present) = match det {
@@ -306,9 +316,15 @@ pub fn encode_action(primitive: Primitive, object: u32, residual: Point) -> Vec<
 
 /// Parses the two task templates and close paraphrases: a letter named as
 /// a single capital (or `letter X`) and a `{colour} bowl`, or "all letters".
-pub fn interpret_template(instruction: &str, objects: &[PolicyObject]) -> Result<Goal, PluginError> {
+pub fn interpret_template(
+    instruction: &str,
+    objects: &[PolicyObject],
+) -> Result<Goal, PluginError> {
     let lower = instruction.to_lowercase();
-    if lower.contains("all letters") || lower.contains("all the letters") || lower.contains("every letter") {
+    if lower.contains("all letters")
+        || lower.contains("all the letters")
+        || lower.contains("every letter")
+    {
         return Ok(Goal::default());
     }
     let words: Vec<String> = instruction
@@ -316,14 +332,15 @@ pub fn interpret_template(instruction: &str, objects: &[PolicyObject]) -> Result
         .filter(|w| !w.is_empty())
         .map(str::to_string)
         .collect();
-    let pick = objects.iter().position(|o| {
-        o.kind == ObjectKind::Letter && words.iter().any(|w| w == &o.name)
-    });
+    let pick = objects
+        .iter()
+        .position(|o| o.kind == ObjectKind::Letter && words.iter().any(|w| w == &o.name));
     let place = objects.iter().position(|o| {
         o.kind == ObjectKind::Bowl
-            && words
-                .windows(2)
-                .any(|p| p[0].to_lowercase() == o.color.to_lowercase() && p[1].to_lowercase().starts_with("bowl"))
+            && words.windows(2).any(|p| {
+                p[0].to_lowercase() == o.color.to_lowercase()
+                    && p[1].to_lowercase().starts_with("bowl")
+            })
     });
     match (pick, place) {
         (Some(p), Some(q)) => Ok(Goal {
@@ -332,8 +349,16 @@ pub fn interpret_template(instruction: &str, objects: &[PolicyObject]) -> Result
         }),
         _ => Err(PluginError::InvalidInput(format!(
             "cannot find {} of the instruction `{instruction}` in the scene; the scene has: {}",
-            if pick.is_none() { "the letter" } else { "the bowl" },
-            objects.iter().map(|o| o.label.as_str()).collect::<Vec<_>>().join(", ")
+            if pick.is_none() {
+                "the letter"
+            } else {
+                "the bowl"
+            },
+            objects
+                .iter()
+                .map(|o| o.label.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
         ))),
     }
 }
@@ -346,7 +371,11 @@ mod tests {
         let objects = (0..NUM_OBJECTS)
             .map(|i| PolicyObject {
                 label: format!("o{i}"),
-                kind: if i < 3 { ObjectKind::Letter } else { ObjectKind::Bowl },
+                kind: if i < 3 {
+                    ObjectKind::Letter
+                } else {
+                    ObjectKind::Bowl
+                },
                 name: ["O", "R", "V", "bowl", "bowl", "bowl"][i].into(),
                 color: ["blue", "green", "yellow", "blue", "green", "yellow"][i].into(),
                 centre: Point {
@@ -369,8 +398,14 @@ mod tests {
         let p = perceived_with_centres();
         let mut rng = 1u64;
         for _ in 0..500 {
-            rng = rng.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            let k = if rng >> 63 == 1 { Primitive::Place } else { Primitive::Pick };
+            rng = rng
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let k = if rng >> 63 == 1 {
+                Primitive::Place
+            } else {
+                Primitive::Pick
+            };
             let i = [0u32, 1, 2, 3, 5][(rng >> 20) as usize % 5];
             let r = Point {
                 x: ((rng >> 8) % 2801) as f32 / 100.0 - 14.0,
@@ -398,13 +433,31 @@ mod tests {
     #[test]
     fn interpreter_reads_both_templates_and_refuses_absent_objects() {
         let p = perceived_with_centres();
-        let g = interpret_template("Pick the R and place it in the yellow bowl", &p.objects).unwrap();
-        assert_eq!(g, Goal { pick: Some(1), place: Some(5) });
+        let g =
+            interpret_template("Pick the R and place it in the yellow bowl", &p.objects).unwrap();
+        assert_eq!(
+            g,
+            Goal {
+                pick: Some(1),
+                place: Some(5)
+            }
+        );
         let g = interpret_template("put the letter V into the blue bowl.", &p.objects).unwrap();
-        assert_eq!(g, Goal { pick: Some(2), place: Some(3) });
-        let g = interpret_template("Put all letters in the bowl of the corresponding color", &p.objects).unwrap();
+        assert_eq!(
+            g,
+            Goal {
+                pick: Some(2),
+                place: Some(3)
+            }
+        );
+        let g = interpret_template(
+            "Put all letters in the bowl of the corresponding color",
+            &p.objects,
+        )
+        .unwrap();
         assert_eq!(g, Goal::default());
-        let e = interpret_template("Pick the T and place it in the blue bowl", &p.objects).unwrap_err();
+        let e =
+            interpret_template("Pick the T and place it in the blue bowl", &p.objects).unwrap_err();
         assert!(e.to_string().contains("o0"), "{e}");
     }
 

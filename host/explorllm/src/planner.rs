@@ -43,8 +43,14 @@ impl Planner for TemplatePlanner {
             if o.kind != ObjectKind::Letter || placed.get(i).copied().unwrap_or(false) {
                 continue;
             }
-            if objects.iter().any(|b| b.kind == ObjectKind::Bowl && b.color == o.color) {
-                out.push(format!("Pick the {} and place it in the {} bowl", o.name, o.color));
+            if objects
+                .iter()
+                .any(|b| b.kind == ObjectKind::Bowl && b.color == o.color)
+            {
+                out.push(format!(
+                    "Pick the {} and place it in the {} bowl",
+                    o.name, o.color
+                ));
             }
         }
         Ok(out)
@@ -78,7 +84,11 @@ mod tests {
         ];
         let mut p = TemplatePlanner;
         let plan = p
-            .plan("Put all letters in the bowl of the corresponding color", &objects, &[false, true])
+            .plan(
+                "Put all letters in the bowl of the corresponding color",
+                &objects,
+                &[false, true],
+            )
             .unwrap();
         assert_eq!(plan, vec!["Pick the O and place it in the blue bowl"]);
         assert!(p.plan("dance", &objects, &[]).is_err());

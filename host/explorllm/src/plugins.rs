@@ -219,9 +219,7 @@ impl Registry {
         r.add_perception("basic", || {
             Ok(Box::new(crate::perception::BasicPerception::default()))
         });
-        r.add_planner("template", || {
-            Ok(Box::new(crate::planner::TemplatePlanner))
-        });
+        r.add_planner("template", || Ok(Box::new(crate::planner::TemplatePlanner)));
         r
     }
 
@@ -319,13 +317,22 @@ impl Registry {
     }
 
     /// Creates and configures a simulator backend.
-    pub fn sim(&self, spec: &PluginSpec, settings: &str) -> Result<Box<dyn SimBackend>, RegistryError> {
+    pub fn sim(
+        &self,
+        spec: &PluginSpec,
+        settings: &str,
+    ) -> Result<Box<dyn SimBackend>, RegistryError> {
         let mut p = self.sims.create(spec)?;
-        p.configure(settings).map_err(|source| configure_err(self.sims.name, spec, source))?;
+        p.configure(settings)
+            .map_err(|source| configure_err(self.sims.name, spec, source))?;
         Ok(p)
     }
     /// Creates and configures a detector.
-    pub fn detector(&self, spec: &PluginSpec, settings: &str) -> Result<Box<dyn Detector>, RegistryError> {
+    pub fn detector(
+        &self,
+        spec: &PluginSpec,
+        settings: &str,
+    ) -> Result<Box<dyn Detector>, RegistryError> {
         let mut p = self.detectors.create(spec)?;
         p.configure(settings)
             .map_err(|source| configure_err(self.detectors.name, spec, source))?;
@@ -343,14 +350,22 @@ impl Registry {
         Ok(p)
     }
     /// Creates and configures an algorithm.
-    pub fn algorithm(&self, spec: &PluginSpec, settings: &str) -> Result<Box<dyn Algorithm>, RegistryError> {
+    pub fn algorithm(
+        &self,
+        spec: &PluginSpec,
+        settings: &str,
+    ) -> Result<Box<dyn Algorithm>, RegistryError> {
         let mut p = self.algorithms.create(spec)?;
         p.configure(settings)
             .map_err(|source| configure_err(self.algorithms.name, spec, source))?;
         Ok(p)
     }
     /// Creates and configures a perception.
-    pub fn perception(&self, spec: &PluginSpec, settings: &str) -> Result<Box<dyn Perception>, RegistryError> {
+    pub fn perception(
+        &self,
+        spec: &PluginSpec,
+        settings: &str,
+    ) -> Result<Box<dyn Perception>, RegistryError> {
         let mut p = self.perceptions.create(spec)?;
         p.configure(settings)
             .map_err(|source| configure_err(self.perceptions.name, spec, source))?;
@@ -384,7 +399,11 @@ mod tests {
             PluginSpec::parse("wasm:a/b.wasm").unwrap(),
             PluginSpec::Wasm("a/b.wasm".into())
         );
-        assert!(PluginSpec::parse("sac").unwrap_err().contains("builtin:NAME"));
+        assert!(
+            PluginSpec::parse("sac")
+                .unwrap_err()
+                .contains("builtin:NAME")
+        );
         assert!(PluginSpec::parse("builtin:").is_err());
         assert_eq!(
             PluginSpec::Wasm("x.wasm".into()).resolved(Path::new("/cfg")),

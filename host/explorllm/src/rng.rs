@@ -53,7 +53,10 @@ impl SavedRng {
     /// Rebuilds the generator at the saved position.
     pub fn restore(&self) -> Result<ChaCha8Rng, String> {
         if self.seed.len() != 64 {
-            return Err(format!("an RNG seed has 64 hex digits, not {}", self.seed.len()));
+            return Err(format!(
+                "an RNG seed has 64 hex digits, not {}",
+                self.seed.len()
+            ));
         }
         let mut key = [0u8; 32];
         for (i, k) in key.iter_mut().enumerate() {

@@ -70,12 +70,17 @@ const TABLE_RGB: [u8; 3] = [110, 105, 100];
 /// Registers the toy plugins under their built-in names.
 pub fn register(r: &mut Registry) {
     r.add_sim("toy-tabletop", || Ok(Box::new(ToyTabletop::default())));
-    r.add_detector("toy-ground-truth", || Ok(Box::new(ToyGroundTruth::default())));
+    r.add_detector("toy-ground-truth", || {
+        Ok(Box::new(ToyGroundTruth::default()))
+    });
     r.add_policy("toy-rule", || Ok(Box::new(ToyRulePolicy::default())));
     r.add_algorithm("toy-tabular", || Ok(Box::new(TabularLearner::default())));
 }
 
-fn parse_settings<T: for<'de> Deserialize<'de> + Default>(name: &str, settings: &str) -> Result<T, PluginError> {
+fn parse_settings<T: for<'de> Deserialize<'de> + Default>(
+    name: &str,
+    settings: &str,
+) -> Result<T, PluginError> {
     if settings.trim().is_empty() {
         return Ok(T::default());
     }
@@ -207,11 +212,17 @@ impl ToyTabletop {
                     let (dx, dy) = (x - cx, y - cy);
                     let h = match o.kind {
                         ObjectKind::Bowl => {
-                            let r = ((x as f32 + 0.5 - o.pos.x).powi(2) + (y as f32 + 0.5 - o.pos.y).powi(2)).sqrt();
+                            let r = ((x as f32 + 0.5 - o.pos.x).powi(2)
+                                + (y as f32 + 0.5 - o.pos.y).powi(2))
+                            .sqrt();
                             if r > BOWL_RADIUS_PX {
                                 continue;
                             }
-                            if r > BOWL_RADIUS_PX - BOWL_RIM_PX { BOWL_RIM_H } else { BOWL_FLOOR_H }
+                            if r > BOWL_RADIUS_PX - BOWL_RIM_PX {
+                                BOWL_RIM_H
+                            } else {
+                                BOWL_FLOOR_H
+                            }
                         }
                         ObjectKind::Letter => {
                             if !o.letter_material(dx, dy) {
@@ -235,8 +246,14 @@ impl ToyTabletop {
             }
             if x0 <= x1 {
                 boxes[i] = BBox {
-                    min: Point { x: x0 as f32, y: y0 as f32 },
-                    max: Point { x: x1 as f32 + 1.0, y: y1 as f32 + 1.0 },
+                    min: Point {
+                        x: x0 as f32,
+                        y: y0 as f32,
+                    },
+                    max: Point {
+                        x: x1 as f32 + 1.0,
+                        y: y1 as f32 + 1.0,
+                    },
                 };
             }
         }
@@ -244,8 +261,14 @@ impl ToyTabletop {
             let bbox = if self.holding == Some(i) {
                 let h = LETTER_HALF_PX as f32;
                 BBox {
-                    min: Point { x: o.pos.x - h, y: o.pos.y - h },
-                    max: Point { x: o.pos.x + h + 1.0, y: o.pos.y + h + 1.0 },
+                    min: Point {
+                        x: o.pos.x - h,
+                        y: o.pos.y - h,
+                    },
+                    max: Point {
+                        x: o.pos.x + h + 1.0,
+                        y: o.pos.y + h + 1.0,
+                    },
                 }
             } else {
                 boxes[i]
@@ -300,7 +323,9 @@ impl ToyTabletop {
                     let (ki, kj) = (self.objects[i].kind, self.objects[j].kind);
                     let need = match (ki, kj) {
                         (ObjectKind::Bowl, ObjectKind::Bowl) => 2.0 * BOWL_RADIUS_PX + 2.0,
-                        (ObjectKind::Letter, ObjectKind::Letter) => 2.0 * LETTER_HALF_PX as f32 * 1.5,
+                        (ObjectKind::Letter, ObjectKind::Letter) => {
+                            2.0 * LETTER_HALF_PX as f32 * 1.5
+                        }
                         _ if init == InitMode::AllowOverlap => 0.0,
                         _ => BOWL_RADIUS_PX + LETTER_HALF_PX as f32 * 1.5,
                     };
@@ -326,7 +351,9 @@ impl ToyTabletop {
                 if rng.random::<f32>() < 0.3 {
                     let b = bowls[rng.random_range(0..bowls.len())];
                     let forbidden = match self.task.as_ref().map(|t| t.task) {
-                        Some(TaskKind::ShortHorizon) => self.goal.pick == Some(l as u32) && self.goal.place == Some(b as u32),
+                        Some(TaskKind::ShortHorizon) => {
+                            self.goal.pick == Some(l as u32) && self.goal.place == Some(b as u32)
+                        }
                         _ => self.objects[b].color == self.objects[l].color,
                     };
                     if !forbidden {
@@ -374,7 +401,9 @@ impl SimBackend for ToyTabletop {
         PluginInfo {
             name: "toy-tabletop".into(),
             version: env!("CARGO_PKG_VERSION").into(),
-            description: "2-D kinematic tabletop with the SH and LH tasks (fast, for tests and debugging)".into(),
+            description:
+                "2-D kinematic tabletop with the SH and LH tasks (fast, for tests and debugging)"
+                    .into(),
         }
     }
 
@@ -385,7 +414,9 @@ impl SimBackend for ToyTabletop {
 
     fn reset(&mut self, seed: u64, task: &TaskConfig) -> Result<SimObservation, PluginError> {
         if task.max_steps == 0 {
-            return Err(PluginError::InvalidInput("max_steps must be at least 1".into()));
+            return Err(PluginError::InvalidInput(
+                "max_steps must be at least 1".into(),
+            ));
         }
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let colors = match task.colors {
@@ -427,7 +458,10 @@ impl SimBackend for ToyTabletop {
             TaskKind::ShortHorizon => {
                 let l = rng.random_range(0..3u32);
                 let b = 3 + rng.random_range(0..3u32);
-                self.goal = Goal { pick: Some(l), place: Some(b) };
+                self.goal = Goal {
+                    pick: Some(l),
+                    place: Some(b),
+                };
                 self.instruction = format!(
                     "Pick the {} and place it in the {} bowl",
                     self.objects[l as usize].name, self.objects[b as usize].color
@@ -454,10 +488,16 @@ impl SimBackend for ToyTabletop {
             )));
         }
         let max = IMAGE_PX as f32 - 0.001;
-        let p = Point { x: p0.x.clamp(0.0, max), y: p0.y.clamp(0.0, max) };
+        let p = Point {
+            x: p0.x.clamp(0.0, max),
+            y: p0.y.clamp(0.0, max),
+        };
         let clipped = p != p0;
         let was_success = self.success();
-        let mut info = StepInfo { clipped, ..Default::default() };
+        let mut info = StepInfo {
+            clipped,
+            ..Default::default()
+        };
         let mut shaped = 0.0f32;
         let sh = task.task == TaskKind::ShortHorizon;
         match (action.primitive, self.holding) {
@@ -484,7 +524,11 @@ impl SimBackend for ToyTabletop {
                         self.in_bowl[l] = None;
                         self.objects[l].pos = p;
                         info.attached = true;
-                        let right = if sh { self.goal.pick == Some(l as u32) } else { !self.letter_home(l) };
+                        let right = if sh {
+                            self.goal.pick == Some(l as u32)
+                        } else {
+                            !self.letter_home(l)
+                        };
                         if !right {
                             info.error = StepError::HighLevel;
                         }
@@ -492,23 +536,38 @@ impl SimBackend for ToyTabletop {
                     None => {
                         shaped -= 0.1;
                         let right_object = self.objects[near].kind == ObjectKind::Letter
-                            && if sh { self.goal.pick == Some(near as u32) } else { !self.letter_home(near) };
-                        info.error = if right_object { StepError::LowLevel } else { StepError::HighLevel };
+                            && if sh {
+                                self.goal.pick == Some(near as u32)
+                            } else {
+                                !self.letter_home(near)
+                            };
+                        info.error = if right_object {
+                            StepError::LowLevel
+                        } else {
+                            StepError::HighLevel
+                        };
                     }
                 }
             }
             (Primitive::Place, Some(l)) => {
                 self.holding = None;
                 let q = Point {
-                    x: p.x.clamp(LETTER_HALF_PX as f32, IMAGE_PX as f32 - LETTER_HALF_PX as f32),
-                    y: p.y.clamp(LETTER_HALF_PX as f32, IMAGE_PX as f32 - LETTER_HALF_PX as f32),
+                    x: p.x.clamp(
+                        LETTER_HALF_PX as f32,
+                        IMAGE_PX as f32 - LETTER_HALF_PX as f32,
+                    ),
+                    y: p.y.clamp(
+                        LETTER_HALF_PX as f32,
+                        IMAGE_PX as f32 - LETTER_HALF_PX as f32,
+                    ),
                 };
                 self.objects[l].pos = q;
                 self.in_bowl[l] = self.bowl_at(q);
                 let target_bowl = if sh {
                     self.goal.place.map(|b| b as usize)
                 } else {
-                    self.bowls().find(|&b| self.objects[b].color == self.objects[l].color)
+                    self.bowls()
+                        .find(|&b| self.objects[b].color == self.objects[l].color)
                 };
                 if let Some(b) = target_bowl {
                     let d = Self::dist(q, self.objects[b].pos);
@@ -516,10 +575,15 @@ impl SimBackend for ToyTabletop {
                         shaped -= 0.2 * (d / 100.0).min(1.0).powi(2);
                     }
                     let right_letter = !sh || self.goal.pick == Some(l as u32);
-                    let nearest_bowl = self
-                        .bowls()
-                        .min_by(|&a, &c| Self::dist(self.objects[a].pos, q).total_cmp(&Self::dist(self.objects[c].pos, q)));
-                    let ok = if sh { d <= SH_SUCCESS_PX } else { d <= LH_SUCCESS_PX };
+                    let nearest_bowl = self.bowls().min_by(|&a, &c| {
+                        Self::dist(self.objects[a].pos, q)
+                            .total_cmp(&Self::dist(self.objects[c].pos, q))
+                    });
+                    let ok = if sh {
+                        d <= SH_SUCCESS_PX
+                    } else {
+                        d <= LH_SUCCESS_PX
+                    };
                     info.error = if !right_letter || nearest_bowl != Some(b) {
                         StepError::HighLevel
                     } else if ok {
@@ -604,7 +668,11 @@ impl Detector for ToyGroundTruth {
         Ok(())
     }
 
-    fn detect(&mut self, observation: &SimObservation, labels: &[String]) -> Result<Vec<Detection>, PluginError> {
+    fn detect(
+        &mut self,
+        observation: &SimObservation,
+        labels: &[String],
+    ) -> Result<Vec<Detection>, PluginError> {
         let mut out = Vec::new();
         for label in labels {
             let Some(o) = observation.objects.iter().find(|o| &o.label == label) else {
@@ -617,10 +685,16 @@ impl Detector for ToyGroundTruth {
             } else {
                 (0.0, 0.0)
             };
-            let shift = |p: Point| Point { x: p.x + dx, y: p.y + dy };
+            let shift = |p: Point| Point {
+                x: p.x + dx,
+                y: p.y + dy,
+            };
             out.push(Detection {
                 label: label.clone(),
-                bbox: BBox { min: shift(o.bbox.min), max: shift(o.bbox.max) },
+                bbox: BBox {
+                    min: shift(o.bbox.min),
+                    max: shift(o.bbox.max),
+                },
                 centre: shift(o.centre),
                 score: 1.0,
             });
@@ -671,7 +745,9 @@ impl ExplorationPolicy for ToyRulePolicy {
         PluginInfo {
             name: "toy-rule".into(),
             version: env!("CARGO_PKG_VERSION").into(),
-            description: "rule-based exploration policy (pick the goal letter, place it in the goal bowl)".into(),
+            description:
+                "rule-based exploration policy (pick the goal letter, place it in the goal bowl)"
+                    .into(),
         }
     }
 
@@ -684,7 +760,9 @@ impl ExplorationPolicy for ToyRulePolicy {
             )));
         }
         if !(s.blob_px > 0.0 && s.blob_px <= 28.0) {
-            return Err(PluginError::InvalidInput("blob_px must be in (0, 28]".into()));
+            return Err(PluginError::InvalidInput(
+                "blob_px must be in (0, 28]".into(),
+            ));
         }
         self.settings = s;
         Ok(())
@@ -693,16 +771,27 @@ impl ExplorationPolicy for ToyRulePolicy {
     fn high_level(&mut self, state: &PolicyState) -> Result<HighLevelAction, PluginError> {
         let objs = &state.objects;
         let inside = |l: &explorllm_api::PolicyObject, b: &explorllm_api::PolicyObject| {
-            l.centre.x >= b.bbox.min.x && l.centre.x < b.bbox.max.x && l.centre.y >= b.bbox.min.y && l.centre.y < b.bbox.max.y
+            l.centre.x >= b.bbox.min.x
+                && l.centre.x < b.bbox.max.x
+                && l.centre.y >= b.bbox.min.y
+                && l.centre.y < b.bbox.max.y
         };
         match state.task {
             TaskKind::ShortHorizon => {
                 let (Some(l), Some(b)) = (state.goal.pick, state.goal.place) else {
-                    return Err(PluginError::Guest("the short-horizon goal is missing".into()));
+                    return Err(PluginError::Guest(
+                        "the short-horizon goal is missing".into(),
+                    ));
                 };
                 Ok(match state.holding {
-                    Some(_) => HighLevelAction { primitive: Primitive::Place, object: b },
-                    None => HighLevelAction { primitive: Primitive::Pick, object: l },
+                    Some(_) => HighLevelAction {
+                        primitive: Primitive::Place,
+                        object: b,
+                    },
+                    None => HighLevelAction {
+                        primitive: Primitive::Pick,
+                        object: l,
+                    },
                 })
             }
             TaskKind::LongHorizon => {
@@ -712,8 +801,12 @@ impl ExplorationPolicy for ToyRulePolicy {
                 };
                 if let Some(h) = state.holding {
                     let color = &objs[h as usize].color;
-                    let b = bowl_of(color).ok_or_else(|| PluginError::Guest(format!("no {color} bowl")))?;
-                    return Ok(HighLevelAction { primitive: Primitive::Place, object: b as u32 });
+                    let b = bowl_of(color)
+                        .ok_or_else(|| PluginError::Guest(format!("no {color} bowl")))?;
+                    return Ok(HighLevelAction {
+                        primitive: Primitive::Place,
+                        object: b as u32,
+                    });
                 }
                 let l = objs
                     .iter()
@@ -724,13 +817,23 @@ impl ExplorationPolicy for ToyRulePolicy {
                             && !bowl_of(&o.color).is_some_and(|b| inside(o, &objs[b]))
                     })
                     .map(|(i, _)| i)
-                    .ok_or_else(|| PluginError::Guest("every letter is already in its bowl".into()))?;
-                Ok(HighLevelAction { primitive: Primitive::Pick, object: l as u32 })
+                    .ok_or_else(|| {
+                        PluginError::Guest("every letter is already in its bowl".into())
+                    })?;
+                Ok(HighLevelAction {
+                    primitive: Primitive::Pick,
+                    object: l as u32,
+                })
             }
         }
     }
 
-    fn low_level(&mut self, _state: &PolicyState, action: HighLevelAction, crop: &RgbdImage) -> Result<AffordanceMap, PluginError> {
+    fn low_level(
+        &mut self,
+        _state: &PolicyState,
+        action: HighLevelAction,
+        crop: &RgbdImage,
+    ) -> Result<AffordanceMap, PluginError> {
         let s = CROP_SIZE;
         if crop.width as usize != s || crop.height as usize != s || crop.depth.len() != s * s {
             return Err(PluginError::InvalidInput("the crop is not 28 x 28".into()));
@@ -749,13 +852,21 @@ impl ExplorationPolicy for ToyRulePolicy {
                     (Primitive::Pick, "material") => {
                         // Raised pixels that are not a bowl rim, favouring the centre.
                         let h = crop.depth[i];
-                        if h > 0.012 && h < 0.045 { blob(u, v, 3.0 * sigma) } else { 0.0 }
+                        if h > 0.012 && h < 0.045 {
+                            blob(u, v, 3.0 * sigma)
+                        } else {
+                            0.0
+                        }
                     }
                     _ => blob(u, v, sigma),
                 };
             }
         }
-        Ok(AffordanceMap { width: s as u32, height: s as u32, values })
+        Ok(AffordanceMap {
+            width: s as u32,
+            height: s as u32,
+            values,
+        })
     }
 }
 
@@ -912,24 +1023,36 @@ impl Algorithm for TabularLearner {
         PluginInfo {
             name: "toy-tabular".into(),
             version: env!("CARGO_PKG_VERSION").into(),
-            description: "tabular Q-learning over (primitive, object) with a best-residual memory".into(),
+            description: "tabular Q-learning over (primitive, object) with a best-residual memory"
+                .into(),
         }
     }
 
     fn configure(&mut self, settings: &str) -> Result<(), PluginError> {
         let s: TabularSettings = parse_settings("toy-tabular", settings)?;
-        if !(0.0..=1.0).contains(&s.alpha) || !(0.0..=1.0).contains(&s.gamma) || !(0.0..=1.0).contains(&s.explore) {
-            return Err(PluginError::InvalidInput("alpha, gamma and explore must be in [0, 1]".into()));
+        if !(0.0..=1.0).contains(&s.alpha)
+            || !(0.0..=1.0).contains(&s.gamma)
+            || !(0.0..=1.0).contains(&s.explore)
+        {
+            return Err(PluginError::InvalidInput(
+                "alpha, gamma and explore must be in [0, 1]".into(),
+            ));
         }
         if s.batch == 0 || s.batch > 4096 {
-            return Err(PluginError::InvalidInput("batch must be in 1..=4096".into()));
+            return Err(PluginError::InvalidInput(
+                "batch must be in 1..=4096".into(),
+            ));
         }
         self.rng = ChaCha8Rng::seed_from_u64(s.seed);
         self.settings = s;
         Ok(())
     }
 
-    fn act(&mut self, observation: &AgentObservation, deterministic: bool) -> Result<Vec<f32>, PluginError> {
+    fn act(
+        &mut self,
+        observation: &AgentObservation,
+        deterministic: bool,
+    ) -> Result<Vec<f32>, PluginError> {
         let key = Self::key(observation);
         if deterministic {
             let d = self.greedy(key, observation);
@@ -949,7 +1072,10 @@ impl Algorithm for TabularLearner {
 
     fn observe(&mut self, t: &Transition) -> Result<(), PluginError> {
         if t.action.len() != ACTION_DIM || t.action.iter().any(|v| !v.is_finite()) {
-            return Err(PluginError::InvalidInput(format!("bad action {:?}", t.action)));
+            return Err(PluginError::InvalidInput(format!(
+                "bad action {:?}",
+                t.action
+            )));
         }
         let s = Self::key(&t.observation);
         let a = Self::discrete(&t.action, &t.observation);
@@ -997,7 +1123,11 @@ impl Algorithm for TabularLearner {
         let st = TabState {
             q: self.q.clone(),
             best_residual: self.best_residual.clone(),
-            best_reward: self.best_reward.iter().map(|&r| if r.is_finite() { r } else { -1e30 }).collect(),
+            best_reward: self
+                .best_reward
+                .iter()
+                .map(|&r| if r.is_finite() { r } else { -1e30 })
+                .collect(),
             buffer: self.buffer.clone(),
             rng: SavedRng::save(&self.rng),
             updates: self.updates,
@@ -1009,11 +1139,17 @@ impl Algorithm for TabularLearner {
         let st: TabState = serde_json::from_slice(state)
             .map_err(|e| PluginError::InvalidInput(format!("not a toy-tabular state: {e}")))?;
         if st.q.len() != KEYS * DISCRETE {
-            return Err(PluginError::InvalidInput("toy-tabular state of the wrong size".into()));
+            return Err(PluginError::InvalidInput(
+                "toy-tabular state of the wrong size".into(),
+            ));
         }
         self.q = st.q;
         self.best_residual = st.best_residual;
-        self.best_reward = st.best_reward.iter().map(|&r| if r <= -1e29 { f32::NEG_INFINITY } else { r }).collect();
+        self.best_reward = st
+            .best_reward
+            .iter()
+            .map(|&r| if r <= -1e29 { f32::NEG_INFINITY } else { r })
+            .collect();
         self.buffer = st.buffer;
         self.rng = st.rng.restore().map_err(PluginError::InvalidInput)?;
         self.updates = st.updates;
@@ -1044,10 +1180,23 @@ mod tests {
         let obs = sim.reset(3, &sh()).unwrap();
         let o = obs.objects.iter().position(|o| o.name == "O").unwrap();
         let c = obs.objects[o].centre;
-        let r = sim.step(&SimAction { primitive: Primitive::Pick, position: c }).unwrap();
+        let r = sim
+            .step(&SimAction {
+                primitive: Primitive::Pick,
+                position: c,
+            })
+            .unwrap();
         assert!(!r.info.attached);
-        let rim = Point { x: c.x + 7.0, y: c.y };
-        let r = sim.step(&SimAction { primitive: Primitive::Pick, position: rim }).unwrap();
+        let rim = Point {
+            x: c.x + 7.0,
+            y: c.y,
+        };
+        let r = sim
+            .step(&SimAction {
+                primitive: Primitive::Pick,
+                position: rim,
+            })
+            .unwrap();
         assert!(r.info.attached);
         assert_eq!(r.observation.holding, Some(o as u32));
     }
@@ -1058,13 +1207,42 @@ mod tests {
         let obs = sim.reset(11, &sh()).unwrap();
         let again = ToyTabletop::default().reset(11, &sh()).unwrap();
         assert_eq!(obs, again);
-        let (l, b) = (obs.goal.pick.unwrap() as usize, obs.goal.place.unwrap() as usize);
+        let (l, b) = (
+            obs.goal.pick.unwrap() as usize,
+            obs.goal.place.unwrap() as usize,
+        );
         let c = obs.objects[l].centre;
-        let r = sim.step(&SimAction { primitive: Primitive::Pick, position: Point { x: c.x + 6.5, y: c.y } }).unwrap();
+        let r = sim
+            .step(&SimAction {
+                primitive: Primitive::Pick,
+                position: Point {
+                    x: c.x + 6.5,
+                    y: c.y,
+                },
+            })
+            .unwrap();
         assert!(r.info.attached, "{:?}", r.info);
-        let r = sim.step(&SimAction { primitive: Primitive::Place, position: obs.objects[b].centre }).unwrap();
-        assert!(r.info.success && r.terminated && r.reward > 0.5, "{:?}", r.info);
-        assert!(sim.step(&SimAction { primitive: Primitive::Pick, position: Point { x: f32::NAN, y: 0.0 } }).is_err());
+        let r = sim
+            .step(&SimAction {
+                primitive: Primitive::Place,
+                position: obs.objects[b].centre,
+            })
+            .unwrap();
+        assert!(
+            r.info.success && r.terminated && r.reward > 0.5,
+            "{:?}",
+            r.info
+        );
+        assert!(
+            sim.step(&SimAction {
+                primitive: Primitive::Pick,
+                position: Point {
+                    x: f32::NAN,
+                    y: 0.0
+                }
+            })
+            .is_err()
+        );
     }
 
     #[test]

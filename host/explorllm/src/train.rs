@@ -1,1 +1,583 @@
-//! todo
+//! The training loop: rollouts with Algorithm 1, learner updates, logs
+//! (CSV + TensorBoard), periodic evaluation, checkpoints and exact resume.
+//!
+//! A run folder holds `config.toml` (the resolved config), `episodes.csv`
+//! (one row per finished episode), `metrics.csv` (`step,name,value` every
+//! `train.log_every` steps), `eval.csv` (periodic evaluations), `tb/`
+//! (TensorBoard event files), `checkpoints/` and, once finished,
+//! `final.json` (the final evaluations) and `done.json`.
+//!
+//! Checkpoints are taken at the first episode boundary after every
+//! `train.checkpoint_every` steps. The simulator is reset from a seed
+//! derived from (run seed, episode index), Algorithm 1's draws and the
+//! random actions come from generators saved in the checkpoint, and the
+//! learner saves its own state; so `--resume` after a kill continues the
+//! very same run from the checkpoint, and the logs are cut back to it so no
+//! completed step is lost or counted twice.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use explorllm_api::{Algorithm, Transition};
+use serde::{Deserialize, Serialize};
+
+use crate::checkpoint;
+use crate::config::{ExperimentConfig, PluginSection};
+use crate::env::{DetectorFactory, Env};
+use crate::error::{Error, Result};
+use crate::eval::{Actors, EvalReport, EvalSpec, Method, evaluate};
+use crate::explore::{ActionSource, ExploreCounts, Schedule, exploration_action, random_action};
+use crate::logs::CsvLog;
+use crate::plugins::Registry;
+use crate::rng::{SavedRng, derive_seed, stream};
+use crate::tfevents::EventWriter;
+
+/// Version of [`LoopState`]'s layout.
+pub const LOOP_STATE_VERSION: u32 = 1;
+/// Seed of evaluation episodes (the same scenes for every run and method).
+pub const EVAL_SEED: u64 = 0;
+
+/// The loop's own state, saved in every checkpoint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LoopState {
+    /// Layout version.
+    pub version: u32,
+    /// Environment steps taken.
+    pub step: u64,
+    /// Episodes finished.
+    pub episode: u64,
+    /// Learner updates run.
+    pub updates: u64,
+    /// Algorithm 1's counters.
+    pub counts: ExploreCounts,
+    /// Generator of Algorithm 1's draws `j`.
+    pub mix_rng: SavedRng,
+    /// Generator of random actions and affordance sampling.
+    pub action_rng: SavedRng,
+    /// Returns of the most recent episodes (the moving window).
+    pub recent_returns: Vec<f64>,
+    /// Successes of the most recent episodes.
+    pub recent_success: Vec<bool>,
+    /// Step of the next periodic evaluation.
+    pub next_eval: u64,
+    /// Step of the next checkpoint.
+    pub next_checkpoint: u64,
+    /// Step of the next log row.
+    pub next_log: u64,
+    /// Learner metric sums since the last log row: name → (sum, count).
+    pub metric_sums: BTreeMap<String, (f64, u64)>,
+    /// Steps since the last log row, and how many were exploration steps.
+    pub window_steps: (u64, u64),
+    /// Wall time spent in earlier sessions of this run, seconds.
+    pub wall_s: f64,
+    /// Success rate of the latest periodic evaluation.
+    pub last_eval_success: Option<f64>,
+}
+
+/// What the progress display is told after every episode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Progress {
+    /// Steps taken.
+    pub step: u64,
+    /// Steps in total.
+    pub total: u64,
+    /// Episodes finished.
+    pub episode: u64,
+    /// Steps per second in this session.
+    pub steps_per_s: f64,
+    /// Mean return over the window.
+    pub recent_return: f64,
+    /// Success rate over the window.
+    pub recent_success: f64,
+    /// Fraction of all steps so far that came from the exploration policy.
+    pub explore_fraction: f64,
+    /// The latest periodic evaluation's success rate.
+    pub last_eval_success: Option<f64>,
+}
+
+/// Receives progress; the CLI draws a bar, tests and sweeps stay quiet.
+pub trait TrainObserver {
+    /// The run starts (or resumes) at `step` of `total`.
+    fn start(&mut self, _step: u64, _total: u64) {}
+    /// After every episode.
+    fn progress(&mut self, _p: &Progress) {}
+    /// A line worth showing (resume, evaluation results).
+    fn message(&mut self, _m: &str) {}
+    /// The run ended.
+    fn finish(&mut self) {}
+}
+
+/// An observer that shows nothing.
+pub struct Quiet;
+impl TrainObserver for Quiet {}
+
+/// Options of one `train` call.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TrainOptions {
+    /// Continue from the latest checkpoint in the folder, if there is one.
+    pub resume: bool,
+    /// Stop abruptly once this many steps are taken, writing nothing more
+    /// (simulates a kill; used by tests).
+    pub stop_at: Option<u64>,
+}
+
+/// The result of a training call.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainSummary {
+    /// The run folder.
+    pub out_dir: PathBuf,
+    /// Steps taken.
+    pub steps: u64,
+    /// Episodes finished.
+    pub episodes: u64,
+    /// Learner updates.
+    pub updates: u64,
+    /// Wall time over all sessions, seconds.
+    pub wall_s: f64,
+    /// Algorithm 1's counters.
+    pub counts: ExploreCounts,
+    /// The final evaluations (empty when interrupted).
+    pub final_eval: Vec<EvalReport>,
+    /// True when `stop_at` ended the call early.
+    pub interrupted: bool,
+}
+
+/// Builds an environment for `task` with the detector of `detector`.
+pub fn build_env(config: &ExperimentConfig, registry: &Registry, task: explorllm_api::TaskConfig, detector: &PluginSection) -> Result<Env> {
+    let sim = registry.sim(&config.sim.plugin, &config.sim.settings_text(&[]))?;
+    let perception = registry.perception(&config.perception.plugin, &config.perception.settings_text(&[]))?;
+    let first = registry.detector(&detector.plugin, &detector.settings_text(&[]))?;
+    let factory: Option<DetectorFactory> = detector.episode_seed_key.clone().map(|key| {
+        let reg = registry.clone();
+        let section = detector.clone();
+        let f: DetectorFactory = std::sync::Arc::new(move |seed: u64| {
+            let text = section.settings_text(&[(key.as_str(), toml::Value::Integer((seed >> 1) as i64))]);
+            Ok(reg.detector(&section.plugin, &text)?)
+        });
+        f
+    });
+    Ok(Env::new(sim, first, factory, perception, task))
+}
+
+/// Creates the learner; `seed` is set in its settings unless they give one.
+pub fn build_learner(config: &ExperimentConfig, registry: &Registry) -> Result<Box<dyn Algorithm>> {
+    let a = &config.algorithm;
+    let extra: Vec<(&str, toml::Value)> = if a.settings.contains_key("seed") {
+        vec![]
+    } else {
+        vec![("seed", toml::Value::Integer((config.train.seed & (i64::MAX as u64)) as i64))]
+    };
+    Ok(registry.algorithm(&a.plugin, &a.settings_text(&extra))?)
+}
+
+fn mean(v: &[f64]) -> f64 {
+    if v.is_empty() { 0.0 } else { v.iter().sum::<f64>() / v.len() as f64 }
+}
+
+/// The evaluation task for `init` (seen splits, the evaluation step cap).
+pub fn eval_task(config: &ExperimentConfig, task: crate::config::TaskName, init: crate::config::InitName) -> explorllm_api::TaskConfig {
+    explorllm_api::TaskConfig {
+        task: task.kind(),
+        init: init.mode(),
+        colors: explorllm_api::Split::Seen,
+        letters: explorllm_api::Split::Seen,
+        max_steps: config.task.eval_steps(task),
+    }
+}
+
+/// A short method name for reports: `ExploRLLM (20%)`.
+pub fn method_name(epsilon: f64) -> String {
+    format!("ExploRLLM ({}%)", (epsilon * 100.0).round())
+}
+
+/// Trains as `config` says into `out`. See the module docs.
+pub fn train(config: &ExperimentConfig, registry: &Registry, out: &Path, opts: &TrainOptions, obs: &mut dyn TrainObserver) -> Result<TrainSummary> {
+    let session = Instant::now();
+    std::fs::create_dir_all(out).map_err(|e| Error::io("cannot create", out, e))?;
+    let config_toml = config.to_toml();
+    let ckpt_root = out.join("checkpoints");
+    let done_path = out.join("done.json");
+    if done_path.exists() {
+        if !opts.resume {
+            return Err(Error::Usage(format!(
+                "{} already holds a finished run; pass --resume to skip it or choose another --out",
+                out.display()
+            )));
+        }
+        let text = std::fs::read_to_string(&done_path).map_err(|e| Error::io("cannot read", &done_path, e))?;
+        obs.message("this run is already finished");
+        return serde_json::from_str(&text).map_err(|e| Error::Checkpoint {
+            path: done_path.clone(),
+            message: format!("done.json is corrupt ({e}); delete it to finish the run again"),
+        });
+    }
+    let previous = checkpoint::latest(&ckpt_root);
+    if previous.is_some() && !opts.resume {
+        return Err(Error::Usage(format!(
+            "{} already holds a run with checkpoints; pass --resume to continue it or choose another --out",
+            out.display()
+        )));
+    }
+    let mut learner = build_learner(config, registry)?;
+    let mut state = match (&previous, opts.resume) {
+        (Some(dir), true) => {
+            let c: checkpoint::Loaded<LoopState> = checkpoint::load(dir)?;
+            if c.config_toml != config_toml {
+                return Err(Error::Checkpoint {
+                    path: dir.clone(),
+                    message: "was written with another config; resume with the run's own config.toml (in the --out folder)".into(),
+                });
+            }
+            if c.loop_state.version != LOOP_STATE_VERSION {
+                return Err(Error::Checkpoint {
+                    path: dir.clone(),
+                    message: format!("has loop-state version {}, this build reads {LOOP_STATE_VERSION}", c.loop_state.version),
+                });
+            }
+            learner
+                .load_state(&c.learner)
+                .map_err(|e| Error::plugin(format!("learner.load_state from {}", dir.display()), e))?;
+            obs.message(&format!("resuming from {} at step {}", dir.display(), c.loop_state.step));
+            c.loop_state
+        }
+        _ => LoopState {
+            version: LOOP_STATE_VERSION,
+            step: 0,
+            episode: 0,
+            updates: 0,
+            counts: ExploreCounts::default(),
+            mix_rng: SavedRng::save(&stream(config.train.seed, "algorithm-1")),
+            action_rng: SavedRng::save(&stream(config.train.seed, "actions")),
+            recent_returns: vec![],
+            recent_success: vec![],
+            next_eval: if config.eval.every > 0 { config.eval.every } else { u64::MAX },
+            next_checkpoint: config.train.checkpoint_every,
+            next_log: config.train.log_every,
+            metric_sums: BTreeMap::new(),
+            window_steps: (0, 0),
+            wall_s: 0.0,
+            last_eval_success: None,
+        },
+    };
+    checkpoint::write_atomic(&out.join("config.toml"), config_toml.as_bytes())?;
+    let keep = previous.as_ref().filter(|_| opts.resume).map(|_| state.step);
+    let mut episodes_csv = CsvLog::open(
+        &out.join("episodes.csv"),
+        &["step", "episode", "return", "length", "success", "explore_steps", "low_level_errors", "high_level_errors"],
+        keep.or(Some(0)),
+    )?;
+    let mut metrics_csv = CsvLog::open(&out.join("metrics.csv"), &["step", "name", "value"], keep.or(Some(0)))?;
+    let mut eval_csv = CsvLog::open(
+        &out.join("eval.csv"),
+        &["step", "init", "episodes", "success_rate", "low_level_error_rate", "mean_return"],
+        keep.or(Some(0)),
+    )?;
+    let tb_dir = out.join("tb");
+    let mut tb = EventWriter::create(&tb_dir).map_err(|e| Error::io("cannot create", &tb_dir, e))?;
+
+    let mut mix_rng = state.mix_rng.restore().map_err(|m| Error::Checkpoint { path: out.into(), message: m })?;
+    let mut action_rng = state.action_rng.restore().map_err(|m| Error::Checkpoint { path: out.into(), message: m })?;
+    let schedule = Schedule {
+        epsilon: config.train.epsilon,
+        warmup_steps: config.train.warmup_steps,
+        learning_starts: config.train.learning_starts,
+    };
+    let mut env = build_env(config, registry, config.task.train_task(), &config.detector)?;
+    let mut policy = if config.train.epsilon > 0.0 {
+        Some(registry.policy(&config.policy.plugin, &config.policy.settings_text(&[]))?)
+    } else {
+        None
+    };
+    let eval_detector = config.eval.detector.clone().unwrap_or_else(|| config.detector.clone());
+    let mut eval_env: Option<Env> = None;
+    let total = config.train.total_steps;
+    let session_start_step = state.step;
+    obs.start(state.step, total);
+    let window = config.train.window;
+
+    while state.step < total {
+        let ep_seed = derive_seed(config.train.seed, "train-episode", state.episode);
+        env.reset(ep_seed)?;
+        let (mut ret, mut len, mut explored, mut lle, mut hle, mut success) = (0.0f64, 0u32, 0u32, 0u32, 0u32, false);
+        loop {
+            let source = schedule.draw(state.step, &mut mix_rng);
+            let observation = env.perceived().agent.clone();
+            let mut action = None;
+            let mut used = source;
+            if source == ActionSource::Explorer {
+                let p = policy.as_deref_mut().expect("a policy exists when epsilon > 0");
+                let ps = env.policy_state();
+                match exploration_action(p, env.perception(), env.perceived(), &ps, &mut action_rng, &mut state.counts.repairs) {
+                    Ok((_, a)) => action = Some(a),
+                    Err(_) => {
+                        state.counts.policy_faults += 1;
+                        used = ActionSource::Learner;
+                    }
+                }
+            }
+            let action = match (action, used) {
+                (Some(a), _) => a,
+                (None, ActionSource::Random) => random_action(&mut action_rng),
+                (None, _) => learner
+                    .act(&observation, false)
+                    .map_err(|e| Error::plugin(format!("learner.act at step {}", state.step), e))?,
+            };
+            match used {
+                ActionSource::Random => state.counts.random += 1,
+                ActionSource::Learner => state.counts.learner += 1,
+                ActionSource::Explorer => {
+                    state.counts.explorer += 1;
+                    explored += 1;
+                }
+            }
+            let s = env.step(&action)?;
+            let r = &s.result;
+            learner
+                .observe(&Transition {
+                    observation,
+                    action,
+                    reward: r.reward,
+                    next_observation: env.perceived().agent.clone(),
+                    terminated: r.terminated,
+                    truncated: r.truncated,
+                })
+                .map_err(|e| Error::plugin(format!("learner.observe at step {}", state.step), e))?;
+            state.step += 1;
+            state.window_steps.0 += 1;
+            state.window_steps.1 += u64::from(used == ActionSource::Explorer);
+            ret += f64::from(r.reward);
+            len += 1;
+            success |= r.info.success;
+            match r.info.error {
+                explorllm_api::StepError::LowLevel => lle += 1,
+                explorllm_api::StepError::HighLevel => hle += 1,
+                explorllm_api::StepError::None => {}
+            }
+            if state.step >= config.train.learning_starts {
+                for _ in 0..config.train.gradient_steps {
+                    let metrics = learner
+                        .update()
+                        .map_err(|e| Error::plugin(format!("learner.update at step {}", state.step), e))?;
+                    if !metrics.is_empty() {
+                        state.updates += 1;
+                    }
+                    for m in metrics {
+                        let e = state.metric_sums.entry(m.name).or_insert((0.0, 0));
+                        e.0 += m.value;
+                        e.1 += 1;
+                    }
+                }
+            }
+            if state.step >= state.next_log {
+                state.next_log += config.train.log_every;
+                let elapsed = session.elapsed().as_secs_f64().max(1e-9);
+                let mut rows: Vec<(String, f64)> = vec![
+                    ("train/recent_return".into(), mean(&state.recent_returns)),
+                    (
+                        "train/recent_success".into(),
+                        mean(&state.recent_success.iter().map(|&b| f64::from(u8::from(b))).collect::<Vec<_>>()),
+                    ),
+                    (
+                        "train/explore_fraction".into(),
+                        state.window_steps.1 as f64 / state.window_steps.0.max(1) as f64,
+                    ),
+                    ("train/episodes".into(), state.episode as f64),
+                    ("train/policy_faults".into(), state.counts.policy_faults as f64),
+                    ("train/map_repairs".into(), state.counts.repairs.repaired() as f64),
+                    ("train/updates".into(), state.updates as f64),
+                    ("time/steps_per_s".into(), (state.step - session_start_step) as f64 / elapsed),
+                ];
+                for (k, (sum, n)) in std::mem::take(&mut state.metric_sums) {
+                    rows.push((format!("learner/{k}"), sum / n.max(1) as f64));
+                }
+                state.window_steps = (0, 0);
+                for (k, v) in &rows {
+                    metrics_csv.row(&[state.step.to_string(), k.clone(), format!("{v}")])?;
+                }
+                let scalars: Vec<(&str, f32)> = rows.iter().map(|(k, v)| (k.as_str(), *v as f32)).collect();
+                tb.scalars(state.step, &scalars).map_err(|e| Error::io("cannot write", tb.path(), e))?;
+                tb.flush().map_err(|e| Error::io("cannot write", tb.path(), e))?;
+                metrics_csv.flush()?;
+            }
+            if opts.stop_at.is_some_and(|s| state.step >= s) {
+                episodes_csv.flush()?;
+                eval_csv.flush()?;
+                return Ok(TrainSummary {
+                    out_dir: out.to_path_buf(),
+                    steps: state.step,
+                    episodes: state.episode,
+                    updates: state.updates,
+                    wall_s: state.wall_s + session.elapsed().as_secs_f64(),
+                    counts: state.counts,
+                    final_eval: vec![],
+                    interrupted: true,
+                });
+            }
+            if r.terminated || r.truncated || state.step >= total {
+                break;
+            }
+        }
+        // The episode is over (or the budget is spent mid-episode).
+        state.episode += 1;
+        push_window(&mut state.recent_returns, ret, window);
+        push_window(&mut state.recent_success, success, window);
+        episodes_csv.row(&[
+            state.step.to_string(),
+            state.episode.to_string(),
+            format!("{ret}"),
+            len.to_string(),
+            u8::from(success).to_string(),
+            explored.to_string(),
+            lle.to_string(),
+            hle.to_string(),
+        ])?;
+        tb.scalars(state.step, &[("episode/return", ret as f32), ("episode/success", f32::from(u8::from(success)))])
+            .map_err(|e| Error::io("cannot write", tb.path(), e))?;
+        if state.step >= state.next_eval {
+            while state.next_eval <= state.step {
+                state.next_eval += config.eval.every;
+            }
+            if eval_env.is_none() {
+                eval_env = Some(build_env(config, registry, config.task.train_task(), &eval_detector)?);
+            }
+            let e = eval_env.as_mut().expect("built above");
+            let spec = EvalSpec {
+                task: eval_task(config, config.task.task, config.task.init),
+                episodes: config.eval.periodic_episodes,
+                seed: EVAL_SEED,
+                steps_per_command: config.planner.steps_per_command,
+            };
+            let rep = evaluate(
+                Method::Agent,
+                e,
+                Actors { learner: Some(learner.as_mut()), policy: None, planner: None },
+                &spec,
+                &method_name(config.train.epsilon),
+                &eval_detector.plugin.to_string(),
+            )?;
+            eval_csv.row(&[
+                state.step.to_string(),
+                rep.init.clone(),
+                rep.episodes.to_string(),
+                format!("{}", rep.success_rate),
+                format!("{}", rep.low_level_error_rate),
+                format!("{}", rep.mean_return),
+            ])?;
+            eval_csv.flush()?;
+            tb.scalars(state.step, &[("eval/success_rate", rep.success_rate as f32), ("eval/low_level_error_rate", rep.low_level_error_rate as f32)])
+                .map_err(|e| Error::io("cannot write", tb.path(), e))?;
+            state.last_eval_success = Some(rep.success_rate);
+            obs.message(&format!(
+                "step {}: evaluation success {:.2}, low-level errors {:.2} ({} episodes)",
+                state.step, rep.success_rate, rep.low_level_error_rate, rep.episodes
+            ));
+        }
+        let elapsed = session.elapsed().as_secs_f64().max(1e-9);
+        obs.progress(&Progress {
+            step: state.step,
+            total,
+            episode: state.episode,
+            steps_per_s: (state.step - session_start_step) as f64 / elapsed,
+            recent_return: mean(&state.recent_returns),
+            recent_success: mean(&state.recent_success.iter().map(|&b| f64::from(u8::from(b))).collect::<Vec<_>>()),
+            explore_fraction: state.counts.explorer as f64 / state.step.max(1) as f64,
+            last_eval_success: state.last_eval_success,
+        });
+        if state.step >= state.next_checkpoint && state.step < total {
+            while state.next_checkpoint <= state.step {
+                state.next_checkpoint += config.train.checkpoint_every;
+            }
+            episodes_csv.flush()?;
+            metrics_csv.flush()?;
+            save_checkpoint(&ckpt_root, &checkpoint::step_name(state.step), learner.as_mut(), &mut state, &mix_rng, &action_rng, &config_toml, session.elapsed().as_secs_f64())?;
+        }
+    }
+    episodes_csv.flush()?;
+    metrics_csv.flush()?;
+    save_checkpoint(&ckpt_root, "final", learner.as_mut(), &mut state, &mix_rng, &action_rng, &config_toml, session.elapsed().as_secs_f64())?;
+
+    // Final evaluation: the training task in every configured init, 50 episodes.
+    let mut final_eval = Vec::new();
+    let e = match eval_env.as_mut() {
+        Some(e) => e,
+        None => eval_env.insert(build_env(config, registry, config.task.train_task(), &eval_detector)?),
+    };
+    for &init in &config.eval.inits {
+        let spec = EvalSpec {
+            task: eval_task(config, config.task.task, init),
+            episodes: config.eval.episodes,
+            seed: EVAL_SEED,
+            steps_per_command: config.planner.steps_per_command,
+        };
+        let mut rep = evaluate(
+            Method::Agent,
+            e,
+            Actors { learner: Some(learner.as_mut()), policy: None, planner: None },
+            &spec,
+            &method_name(config.train.epsilon),
+            &eval_detector.plugin.to_string(),
+        )?;
+        rep.checkpoint = Some(ckpt_root.join("final").display().to_string());
+        rep.train_step = Some(state.step);
+        rep.epsilon = Some(config.train.epsilon);
+        rep.train_seed = Some(config.train.seed);
+        obs.message(&format!(
+            "final evaluation {}-{}: success {:.2}, low-level errors {:.2} over {} episodes",
+            rep.task.to_uppercase(),
+            rep.init.to_uppercase(),
+            rep.success_rate,
+            rep.low_level_error_rate,
+            rep.episodes
+        ));
+        final_eval.push(rep);
+    }
+    let final_json = serde_json::to_vec_pretty(&final_eval).expect("reports serialise");
+    checkpoint::write_atomic(&out.join("final.json"), &final_json)?;
+    let summary = TrainSummary {
+        out_dir: out.to_path_buf(),
+        steps: state.step,
+        episodes: state.episode,
+        updates: state.updates,
+        wall_s: state.wall_s,
+        counts: state.counts,
+        final_eval,
+        interrupted: false,
+    };
+    checkpoint::write_atomic(&done_path, &serde_json::to_vec_pretty(&summary).expect("summary serialises"))?;
+    obs.finish();
+    Ok(summary)
+}
+
+fn push_window<T>(v: &mut Vec<T>, x: T, window: usize) {
+    v.push(x);
+    if v.len() > window {
+        let extra = v.len() - window;
+        v.drain(..extra);
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn save_checkpoint(
+    root: &Path,
+    name: &str,
+    learner: &mut dyn Algorithm,
+    state: &mut LoopState,
+    mix_rng: &rand_chacha::ChaCha8Rng,
+    action_rng: &rand_chacha::ChaCha8Rng,
+    config_toml: &str,
+    session_s: f64,
+) -> Result<()> {
+    let bytes = learner
+        .save_state()
+        .map_err(|e| Error::plugin("learner.save_state", e))?;
+    state.mix_rng = SavedRng::save(mix_rng);
+    state.action_rng = SavedRng::save(action_rng);
+    let mut saved = state.clone();
+    saved.wall_s += session_s;
+    checkpoint::save(root, name, &bytes, &saved, config_toml)?;
+    if name == "final" {
+        state.wall_s = saved.wall_s;
+    }
+    Ok(())
+}

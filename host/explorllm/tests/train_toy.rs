@@ -1,0 +1,156 @@
+//! End to end on the toy plugins: training with Algorithm 1, evaluation,
+//! exact resume after an interruption, and config refusals.
+
+use std::path::Path;
+
+use explorllm::eval::{DetectorChoice, EvalRequest, EvalSource, Method, eval_request};
+use explorllm::train::{Quiet, TrainOptions, train};
+use explorllm::{ExperimentConfig, Registry};
+
+fn config(epsilon: f64, total: u64, seed: u64) -> ExperimentConfig {
+    let text = format!(
+        r#"
+name = "toy-test"
+[task]
+task = "sh"
+[train]
+seed = {seed}
+total_steps = {total}
+warmup_steps = 300
+epsilon = {epsilon}
+learning_starts = 100
+log_every = 100
+checkpoint_every = 400
+window = 50
+[eval]
+every = 500
+periodic_episodes = 10
+episodes = 30
+inits = ["no"]
+[sim]
+plugin = "builtin:toy-tabletop"
+[detector]
+plugin = "builtin:toy-ground-truth"
+episode_seed_key = "seed"
+[detector.settings]
+noise_px = 2.0
+[policy]
+plugin = "builtin:toy-rule"
+[policy.settings]
+pick_map = "centre"
+[algorithm]
+plugin = "builtin:toy-tabular"
+"#
+    );
+    ExperimentConfig::parse(&text, Path::new("<test>")).unwrap()
+}
+
+#[test]
+fn trains_evaluates_and_beats_plain_rl() -> anyhow::Result<()> {
+    let reg = Registry::with_builtins();
+    let t = tempfile::tempdir()?;
+    let with = train(&config(0.2, 2000, 1), &reg, &t.path().join("eps02"), &TrainOptions::default(), &mut Quiet)?;
+    let without = train(&config(0.0, 2000, 1), &reg, &t.path().join("eps0"), &TrainOptions::default(), &mut Quiet)?;
+    assert_eq!(with.steps, 2000);
+    assert_eq!(without.counts.explorer, 0, "epsilon = 0 is plain RL");
+    // After the 300-step warm-up, about 20 % of the remaining 1700 steps explore.
+    let frac = with.counts.explorer as f64 / 1700.0;
+    assert!((0.15..0.25).contains(&frac), "explore fraction {frac}");
+    for f in ["episodes.csv", "metrics.csv", "eval.csv", "final.json", "done.json", "config.toml"] {
+        assert!(t.path().join("eps02").join(f).exists(), "{f} missing");
+    }
+    let s_with = with.final_eval[0].success_rate;
+    let s_without = without.final_eval[0].success_rate;
+    println!("success eps 0.2: {s_with}, eps 0: {s_without}");
+    assert!(s_with >= 0.8, "eps 0.2 success {s_with}");
+    assert!(s_with > s_without, "{s_with} vs {s_without}");
+
+    // The same harness evaluates the checkpoint, and CaP from the config alone.
+    let req = EvalRequest {
+        method: Method::Agent,
+        task: explorllm::config::TaskName::Sh,
+        init: explorllm::config::InitName::No,
+        colors: explorllm::config::SplitName::Seen,
+        letters: explorllm::config::SplitName::Seen,
+        episodes: 30,
+        detector: DetectorChoice::Gt,
+        seed: 0,
+        max_steps: None,
+    };
+    let rep = eval_request(EvalSource::Checkpoint(&t.path().join("eps02")), &reg, &req)?;
+    assert_eq!(rep.success_rate, s_with, "eval CHECKPOINT reproduces the final evaluation");
+    std::fs::write(t.path().join("cap.toml"), config(0.2, 400, 0).to_toml())?;
+    let cap = eval_request(EvalSource::Config(&t.path().join("cap.toml")), &reg, &EvalRequest { method: Method::Cap, ..req.clone() })?;
+    println!("CaP success {}", cap.success_rate);
+    assert!(cap.success_rate > 0.3 && cap.success_rate < 1.0, "{}", cap.success_rate);
+    // Baselines on the long-horizon task with the SH agent.
+    let lh = EvalRequest { task: explorllm::config::TaskName::Lh, episodes: 10, ..req.clone() };
+    for m in [Method::Socratic, Method::InnerMonologue] {
+        let r = eval_request(EvalSource::Checkpoint(&t.path().join("eps02")), &reg, &EvalRequest { method: m, ..lh.clone() })?;
+        println!("{:?} LH success {}", m, r.success_rate);
+        assert!(r.mean_steps > 0.0);
+    }
+    assert!(eval_request(EvalSource::Checkpoint(&t.path().join("eps02")), &reg, &EvalRequest { method: Method::Socratic, ..req.clone() }).is_err());
+    Ok(())
+}
+
+#[test]
+fn resume_after_interruption_continues_the_same_run() -> anyhow::Result<()> {
+    let reg = Registry::with_builtins();
+    let t = tempfile::tempdir()?;
+    let cfg = config(0.3, 1500, 7);
+    let a = t.path().join("straight");
+    let b = t.path().join("killed");
+    train(&cfg, &reg, &a, &TrainOptions::default(), &mut Quiet)?;
+    let stopped = train(&cfg, &reg, &b, &TrainOptions { resume: false, stop_at: Some(1010) }, &mut Quiet)?;
+    assert!(stopped.interrupted);
+    // Without --resume an existing run is refused.
+    assert!(train(&cfg, &reg, &b, &TrainOptions::default(), &mut Quiet).is_err());
+    let resumed = train(&cfg, &reg, &b, &TrainOptions { resume: true, stop_at: None }, &mut Quiet)?;
+    assert_eq!(resumed.steps, 1500);
+    for f in ["episodes.csv", "eval.csv", "final.json", "checkpoints/final/learner.bin"] {
+        let x = std::fs::read(a.join(f))?;
+        let y = std::fs::read(b.join(f))?;
+        if f == "final.json" {
+            let strip = |v: &[u8]| -> serde_json::Value {
+                let mut j: serde_json::Value = serde_json::from_slice(v).unwrap();
+                for r in j.as_array_mut().unwrap() {
+                    r["wall_s"] = 0.into();
+                    r["checkpoint"] = 0.into();
+                }
+                j
+            };
+            assert_eq!(strip(&x), strip(&y), "{f} differs");
+        } else {
+            assert!(x == y, "{f} differs after resume");
+        }
+    }
+    // metrics.csv: every logged step exactly once, the deterministic values equal.
+    let rows = |p: &Path| -> Vec<String> {
+        std::fs::read_to_string(p.join("metrics.csv")).unwrap().lines()
+            .filter(|l| !l.contains("steps_per_s")).map(str::to_string).collect()
+    };
+    assert_eq!(rows(&a), rows(&b));
+    // A finished run resumed again is skipped.
+    let again = train(&cfg, &reg, &b, &TrainOptions { resume: true, stop_at: None }, &mut Quiet)?;
+    assert_eq!(again.steps, 1500);
+    Ok(())
+}
+
+#[test]
+fn configs_are_refused_with_the_field_named() {
+    let good = config(0.2, 400, 0).to_toml();
+    assert!(ExperimentConfig::parse(&good, Path::new("x.toml")).is_ok());
+    let bad = good.replace("epsilon = 0.2", "epsilon = 1.5");
+    let e = ExperimentConfig::parse(&bad, Path::new("x.toml")).unwrap_err().to_string();
+    assert!(e.contains("x.toml") && e.contains("train.epsilon"), "{e}");
+    let bad = good.replace("[train]", "[train]\nepsilonn = 0.1");
+    let e = ExperimentConfig::parse(&bad, Path::new("y.toml")).unwrap_err().to_string();
+    assert!(e.contains("y.toml") && e.contains("epsilonn"), "{e}");
+    let bad = good.replace("builtin:toy-tabular", "toy-tabular");
+    let e = ExperimentConfig::parse(&bad, Path::new("z.toml")).unwrap_err().to_string();
+    assert!(e.contains("builtin:NAME"), "{e}");
+    let bad = good.replace("warmup_steps = 300", "warmup_steps = 3000");
+    let e = ExperimentConfig::parse(&bad, Path::new("z.toml")).unwrap_err().to_string();
+    assert!(e.contains("train.warmup_steps"), "{e}");
+}
