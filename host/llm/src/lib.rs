@@ -9,11 +9,10 @@
 //! - [`authored`]: the hand-written offline answers the shipped cassettes are made from.
 //! - [`prompts`]: the versioned templates of `prompts/`.
 //! - [`codegen`]: extract, screen, build to Wasm, repair.
-//! - [`affordance`]: the host's stochastic sampling of a residual from an affordance map.
+//! - [`select`]: ranking the evaluated candidates and the selection reports.
 
 #![forbid(unsafe_code)]
 
-pub mod affordance;
 pub mod authored;
 pub mod cassette;
 pub mod chat;
@@ -21,3 +20,4 @@ pub mod client;
 pub mod codegen;
 pub mod llm;
 pub mod prompts;
+pub mod select;
