@@ -424,6 +424,37 @@ impl Mask {
         }
         Map::from_fn(w, h, |x, y| f[(y + 1) * pw + x + 1].sqrt())
     }
+    /// Euclidean distance (pixels) from every pixel to the nearest *set*
+    /// pixel of this mask, 0 on set pixels; the crop's border does not
+    /// count. With nothing set, every value is `width + height` (far).
+    /// `rim.distance_to()` is how far each point is from a bowl's rim.
+    pub fn distance_to(&self) -> Map {
+        let (w, h) = (self.width, self.height);
+        if self.is_empty() {
+            return Map::filled(w, h, (w + h) as f32);
+        }
+        let inf = 1e12f32;
+        let mut f: Vec<f32> = self.values.iter().map(|&v| if v { 0.0 } else { inf }).collect();
+        let mut col = vec![0.0; h];
+        for x in 0..w {
+            for y in 0..h {
+                col[y] = f[y * w + x];
+            }
+            let d = edt_1d(&col);
+            for y in 0..h {
+                f[y * w + x] = d[y];
+            }
+        }
+        for y in 0..h {
+            let d = edt_1d(&f[y * w..(y + 1) * w]);
+            f[y * w..(y + 1) * w].copy_from_slice(&d);
+        }
+        Map {
+            width: w,
+            height: h,
+            values: f.iter().map(|v| v.sqrt()).collect(),
+        }
+    }
     /// Set pixels with at least one unset 4-neighbour (or on the crop border):
     /// the outline of each shape.
     pub fn outline(&self) -> Mask {
@@ -638,6 +669,17 @@ mod tests {
                 assert!((got - want).abs() < 1e-3, "({x},{y}): {got} vs {want}");
             }
         }
+    }
+
+    #[test]
+    fn distance_to_ignores_the_border() {
+        let mut m = Mask::filled(10, 10, false);
+        m.values[0] = true;
+        let d = m.distance_to();
+        assert_eq!(d.get(0, 0), 0.0);
+        assert!((d.get(9, 9) - (81.0f32 * 2.0).sqrt()).abs() < 1e-4);
+        assert!((d.get(3, 0) - 3.0).abs() < 1e-4);
+        assert_eq!(Mask::filled(4, 4, false).distance_to().get(1, 1), 8.0);
     }
 
     #[test]
