@@ -1,23 +1,269 @@
-//! `explorllm plugins ...` and `explorllm bench plugin`.
-// Scaffolding: the foundation work replaces this file.
+//! `explorllm plugins check|list` and `explorllm bench plugin`.
 
+use anyhow::{Context, Result};
+use explorllm_api::{Algorithm, Detector, ExplorationPolicy, PluginError, PluginInfo, SimBackend};
+use explorllm_runtime::conformance::{self, CallReport};
+use explorllm_runtime::{PluginHost, SandboxLimits, WasmPlugin, plugins_build};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::time::Instant;
 
 /// Plugin subcommands.
 #[derive(clap::Subcommand, Debug)]
 pub enum PluginsCommand {
-    /// List built-in plugins and the components found in a plugin folder.
-    List,
+    /// Load a component, make one smoke call of each export under the
+    /// sandbox limits, and print its kind, version, imports and a verdict.
+    /// Exits non-zero, with a one-line reason, when the plugin is refused.
+    Check {
+        /// The component (`.wasm`).
+        file: PathBuf,
+        /// Print one JSON object instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// List the built-in plugins and the components found in a plugin folder.
+    List {
+        /// Folder to scan for `.wasm` components (default: the built plugins
+        /// of this checkout, plugins/target/wasm32-wasip2/release).
+        #[arg(long)]
+        dir: Option<PathBuf>,
+    },
 }
 
 /// Arguments of `explorllm bench plugin`.
 #[derive(clap::Args, Debug)]
-pub struct BenchPluginArgs {}
-
-pub fn run(_cmd: PluginsCommand) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("`plugins` is not built yet")
+pub struct BenchPluginArgs {
+    /// The exploration-policy component to time (default: the reference
+    /// scripted policy, built from plugins/ if needed).
+    #[arg(long)]
+    wasm: Option<PathBuf>,
+    /// Calls timed per export.
+    #[arg(long, default_value_t = 2000)]
+    iters: usize,
+    /// Print only the JSON line.
+    #[arg(long)]
+    json: bool,
 }
 
-pub fn bench_plugin(_args: BenchPluginArgs) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("`bench plugin` is not built yet")
+/// Runs a `plugins` subcommand.
+pub fn run(cmd: PluginsCommand) -> Result<ExitCode> {
+    match cmd {
+        PluginsCommand::Check { file, json } => check(&file, json),
+        PluginsCommand::List { dir } => list(dir),
+    }
+}
+
+#[derive(serde::Serialize)]
+struct CheckOutput {
+    file: String,
+    ok: bool,
+    kind: Option<String>,
+    wit_version: Option<String>,
+    plugin: Option<PluginInfo>,
+    imports: Vec<String>,
+    calls: Vec<CallReport>,
+    limit: Option<String>,
+    reason: Option<String>,
+}
+
+fn smoke(plugin: &mut WasmPlugin) -> Result<Vec<CallReport>, PluginError> {
+    match plugin {
+        WasmPlugin::Sim(p) => conformance::check_sim(p),
+        WasmPlugin::Detector(p) => conformance::check_detector_sample(p),
+        WasmPlugin::Policy(p) => conformance::check_policy_sample(p),
+        WasmPlugin::Algorithm(p) => conformance::check_algorithm(p),
+    }
+}
+
+fn info_of(plugin: &WasmPlugin) -> PluginInfo {
+    match plugin {
+        WasmPlugin::Sim(p) => p.info(),
+        WasmPlugin::Detector(p) => p.info(),
+        WasmPlugin::Policy(p) => p.info(),
+        WasmPlugin::Algorithm(p) => p.info(),
+    }
+}
+
+fn check(file: &Path, json: bool) -> Result<ExitCode> {
+    let host = PluginHost::new(SandboxLimits::default())?;
+    let mut out = CheckOutput {
+        file: file.display().to_string(),
+        ok: false,
+        kind: None,
+        wit_version: None,
+        plugin: None,
+        imports: Vec::new(),
+        calls: Vec::new(),
+        limit: None,
+        reason: None,
+    };
+    let outcome = (|| -> Result<(), PluginError> {
+        let loaded = host.load(file)?;
+        out.kind = Some(loaded.report.kind.to_string());
+        out.wit_version = Some(loaded.report.wit_version.clone());
+        out.imports = loaded.report.imports.clone();
+        let mut plugin = loaded.into_plugin()?;
+        out.plugin = Some(info_of(&plugin));
+        out.calls = smoke(&mut plugin)?;
+        Ok(())
+    })();
+    if let Err(e) = &outcome {
+        out.limit = Some(e.limit().map_or("error", |l| l.as_str()).to_string());
+        out.reason = Some(e.to_string());
+    }
+    out.ok = outcome.is_ok();
+    if json {
+        println!("{}", serde_json::to_string(&out)?);
+    } else {
+        println!("file:     {}", out.file);
+        if let Some(kind) = &out.kind {
+            println!("kind:     {kind}");
+        }
+        if let Some(v) = &out.wit_version {
+            println!("wit:      explorllm:plugin@{v}");
+        }
+        if let Some(p) = &out.plugin {
+            println!("plugin:   {} {} — {}", p.name, p.version, p.description);
+        }
+        if !out.imports.is_empty() {
+            println!("imports:  {}", out.imports.join(", "));
+        }
+        for c in &out.calls {
+            println!("  {:<11} {}", c.export, c.summary);
+        }
+        match &out.reason {
+            None => println!("verdict:  ok"),
+            Some(reason) => println!(
+                "verdict:  refused [{}]: {}",
+                out.limit.as_deref().unwrap_or("error"),
+                reason.replace('\n', " ")
+            ),
+        }
+    }
+    Ok(if out.ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
+}
+
+fn list(dir: Option<PathBuf>) -> Result<ExitCode> {
+    // The registry of the method crate holds the built-ins (`builtin:NAME`).
+    let registry = explorllm::plugins::Registry::with_builtins();
+    println!("built in (use as builtin:NAME):");
+    for (kind, names) in registry.builtin_names() {
+        println!(
+            "  {kind:<20} {}",
+            if names.is_empty() {
+                "-".to_string()
+            } else {
+                names.join(", ")
+            }
+        );
+    }
+    let dir = dir.unwrap_or_else(plugins_build::wasm_dir);
+    println!("components in {}:", dir.display());
+    let mut files: Vec<PathBuf> = match std::fs::read_dir(&dir) {
+        Ok(entries) => entries
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "wasm"))
+            .collect(),
+        Err(e) => {
+            println!("  (cannot read the folder: {e}; build the plugins with scripts/main.sh)");
+            return Ok(ExitCode::SUCCESS);
+        }
+    };
+    files.sort();
+    let host = PluginHost::new(SandboxLimits::default())?;
+    for file in files {
+        let name = file
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        match host.open(&file) {
+            Ok(plugin) => {
+                let info = info_of(&plugin);
+                println!(
+                    "  wasm:{name:<30} {:<19} {} {} — {}",
+                    plugin.kind().to_string(),
+                    info.name,
+                    info.version,
+                    info.description
+                );
+            }
+            Err(e) => println!(
+                "  wasm:{name:<30} refused [{}]",
+                e.limit().map_or("error", |l| l.as_str())
+            ),
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn median_us(mut samples: Vec<f64>) -> f64 {
+    samples.sort_by(f64::total_cmp);
+    samples[samples.len() / 2]
+}
+
+/// Times guarded calls into an exploration-policy component.
+pub fn bench_plugin(args: BenchPluginArgs) -> Result<ExitCode> {
+    let file = match args.wasm {
+        Some(f) => f,
+        None => {
+            plugins_build::ensure_built().context("building the reference plugins")?;
+            plugins_build::artifact("policy-scripted")
+        }
+    };
+    let host = PluginHost::new(SandboxLimits::default())?;
+    let mut policy = host.open(&file)?.into_policy()?;
+    let state = conformance::sample_policy_state();
+    let crop = conformance::sample_image(explorllm_api::CROP_SIZE as u32);
+    let iters = args.iters.max(10);
+    let action = policy.high_level(&state)?;
+    for _ in 0..iters / 10 {
+        policy.high_level(&state)?;
+        policy.low_level(&state, action, &crop)?;
+    }
+    let mut high = Vec::with_capacity(iters);
+    let mut low = Vec::with_capacity(iters);
+    for _ in 0..iters {
+        let t = Instant::now();
+        std::hint::black_box(policy.high_level(std::hint::black_box(&state))?);
+        high.push(t.elapsed().as_secs_f64() * 1e6);
+    }
+    let high_fuel = policy.last_fuel_used();
+    for _ in 0..iters {
+        let t = Instant::now();
+        std::hint::black_box(policy.low_level(&state, action, std::hint::black_box(&crop))?);
+        low.push(t.elapsed().as_secs_f64() * 1e6);
+    }
+    let low_fuel = policy.last_fuel_used();
+    let (h, l) = (median_us(high), median_us(low));
+    if !args.json {
+        println!("plugin:      {}", file.display());
+        println!(
+            "high-level:  median {h:.2} µs over {iters} calls ({} objects, {high_fuel} fuel)",
+            state.objects.len()
+        );
+        println!(
+            "low-level:   median {l:.2} µs over {iters} calls ({0}x{0} map, {low_fuel} fuel)",
+            crop.width
+        );
+    }
+    let line = serde_json::json!({
+        "bench": "plugin",
+        "plugin": file.display().to_string(),
+        "iters": iters,
+        "objects": state.objects.len(),
+        "high_level_median_us": h,
+        "high_level_fuel": high_fuel,
+        "low_level_median_us": l,
+        "low_level_map": format!("{0}x{0}", crop.width),
+        "low_level_fuel": low_fuel,
+        "high_level_budget_us": 20.0,
+        "low_level_budget_us": 200.0,
+        "within_budget": h <= 20.0 && l <= 200.0,
+    });
+    println!("{line}");
+    Ok(ExitCode::SUCCESS)
 }
