@@ -432,7 +432,11 @@ pub enum EvalSource<'a> {
 }
 
 /// Evaluates a checkpoint (or, for CaP, just a config's policy).
-pub fn eval_request(source: EvalSource<'_>, registry: &crate::plugins::Registry, req: &EvalRequest) -> Result<EvalReport> {
+pub fn eval_request(
+    source: EvalSource<'_>,
+    registry: &crate::plugins::Registry,
+    req: &EvalRequest,
+) -> Result<EvalReport> {
     use crate::checkpoint;
     use crate::config::ExperimentConfig;
     use crate::train::{LoopState, build_env, build_learner, method_name};
@@ -440,7 +444,8 @@ pub fn eval_request(source: EvalSource<'_>, registry: &crate::plugins::Registry,
         EvalSource::Checkpoint(p) => {
             let dir = checkpoint::resolve(p)?;
             let c: checkpoint::Loaded<LoopState> = checkpoint::load(&dir)?;
-            let config = ExperimentConfig::parse(&c.config_toml, &dir.join(checkpoint::CONFIG_FILE))?;
+            let config =
+                ExperimentConfig::parse(&c.config_toml, &dir.join(checkpoint::CONFIG_FILE))?;
             (config, Some(c))
         }
         EvalSource::Config(p) => (ExperimentConfig::load(p)?, None),
@@ -448,7 +453,9 @@ pub fn eval_request(source: EvalSource<'_>, registry: &crate::plugins::Registry,
     let detector = match req.detector {
         DetectorChoice::Gt => config.detector.clone(),
         DetectorChoice::Pixel => config.eval.detector.clone().ok_or_else(|| {
-            Error::Usage("--detector pixel needs an [eval.detector] section in the run's config".into())
+            Error::Usage(
+                "--detector pixel needs an [eval.detector] section in the run's config".into(),
+            )
         })?,
     };
     let task = explorllm_api::TaskConfig {
@@ -456,7 +463,9 @@ pub fn eval_request(source: EvalSource<'_>, registry: &crate::plugins::Registry,
         init: req.init.mode(),
         colors: req.colors.split(),
         letters: req.letters.split(),
-        max_steps: req.max_steps.unwrap_or_else(|| config.task.eval_steps(req.task)),
+        max_steps: req
+            .max_steps
+            .unwrap_or_else(|| config.task.eval_steps(req.task)),
     };
     let mut env = build_env(&config, registry, task.clone(), &detector)?;
     let spec = EvalSpec {
@@ -468,11 +477,15 @@ pub fn eval_request(source: EvalSource<'_>, registry: &crate::plugins::Registry,
     let mut learner = None;
     if req.method != Method::Cap {
         let c = loaded.as_ref().ok_or_else(|| {
-            Error::Usage(format!("mode `{}` needs a checkpoint, not a config file", req.method.as_str()))
+            Error::Usage(format!(
+                "mode `{}` needs a checkpoint, not a config file",
+                req.method.as_str()
+            ))
         })?;
         let mut l = build_learner(&config, registry)?;
-        l.load_state(&c.learner)
-            .map_err(|e| Error::plugin(format!("learner.load_state from {}", c.dir.display()), e))?;
+        l.load_state(&c.learner).map_err(|e| {
+            Error::plugin(format!("learner.load_state from {}", c.dir.display()), e)
+        })?;
         learner = Some(l);
     }
     let mut policy = if req.method == Method::Cap {

@@ -216,9 +216,7 @@ impl Registry {
     pub fn with_builtins() -> Self {
         let mut r = Self::empty();
         crate::toy::register(&mut r);
-        r.add_perception("basic", || {
-            Ok(Box::new(crate::perception::BasicPerception::default()))
-        });
+        r.add_perception("basic", || Ok(Box::new(crate::perception::BasicPerception)));
         r.add_planner("template", || Ok(Box::new(crate::planner::TemplatePlanner)));
         r
     }

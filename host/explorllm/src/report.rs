@@ -1,1 +1,458 @@
-//! todo
+//! `explorllm report SWEEP_DIR`: paper-style tables and training curves
+//! from a sweep folder.
+//!
+//! Inputs: every run of `sweep.json` (its `config.toml`, `episodes.csv`,
+//! `eval.csv`, `final.json`), and any evaluation reports saved under
+//! `SWEEP_DIR/evals/` (files of JSON lines or arrays of `EvalReport`, as
+//! `explorllm eval --json --save` writes) for the baselines and Table 3.
+//!
+//! Outputs in `SWEEP_DIR/report/`: `report.md`, `report.json`,
+//! `curves_return.png` (training return per ε, mean ± std over seeds) and
+//! `curves_eval_success.png` (periodic evaluation success per ε).
+//!
+//! Quantities: *training return* of a run is the mean return of its last
+//! `train.window` episodes (paper Table 2 reports the return at the end of
+//! the post-warm-up budget); *final success* is the run's final evaluation;
+//! *steps to 0.8* is the first periodic evaluation step with success ≥ 0.8;
+//! *eval AUC* is the mean periodic evaluation success over the run (higher =
+//! faster convergence). Each is aggregated over seeds as mean ± sample std
+//! and as IQM with a 95 % bootstrap interval.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::ExperimentConfig;
+use crate::error::{Error, Result};
+use crate::eval::EvalReport;
+use crate::logs::read_csv;
+use crate::plot::{Series, line_chart};
+use crate::stats::{Summary, mean, std};
+use crate::sweep::load_plan;
+
+/// Success threshold behind "steps to 0.8".
+pub const CONVERGED_SUCCESS: f64 = 0.8;
+/// Bins of the training-return curves.
+pub const CURVE_BINS: usize = 40;
+
+/// What one run left behind.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunData {
+    /// ε.
+    pub epsilon: f64,
+    /// Seed.
+    pub seed: u64,
+    /// Warm-up steps.
+    pub warmup: u64,
+    /// Total steps.
+    pub total: u64,
+    /// (step, return, success) per episode.
+    pub episodes: Vec<(u64, f64, bool)>,
+    /// (step, success rate) per periodic evaluation.
+    pub evals: Vec<(u64, f64)>,
+    /// Final evaluations (empty when unfinished).
+    pub final_eval: Vec<EvalReport>,
+    /// Window of the training return.
+    pub window: usize,
+}
+
+fn parse<T: std::str::FromStr>(s: &str, path: &Path) -> Result<T> {
+    s.parse()
+        .map_err(|_| Error::Usage(format!("{}: `{s}` is not a number", path.display())))
+}
+
+/// Reads one run folder.
+pub fn load_run(dir: &Path) -> Result<RunData> {
+    let config = ExperimentConfig::load(&dir.join("config.toml"))?;
+    let mut episodes = Vec::new();
+    let ep = dir.join("episodes.csv");
+    if ep.exists() {
+        for r in read_csv(&ep)?.1 {
+            episodes.push((parse(&r[0], &ep)?, parse(&r[2], &ep)?, r[4] == "1"));
+        }
+    }
+    let mut evals = Vec::new();
+    let ev = dir.join("eval.csv");
+    if ev.exists() {
+        for r in read_csv(&ev)?.1 {
+            evals.push((parse(&r[0], &ev)?, parse(&r[3], &ev)?));
+        }
+    }
+    let fj = dir.join("final.json");
+    let final_eval = if fj.exists() {
+        let b = std::fs::read(&fj).map_err(|e| Error::io("cannot read", &fj, e))?;
+        serde_json::from_slice(&b).map_err(|e| Error::Usage(format!("{}: {e}", fj.display())))?
+    } else {
+        vec![]
+    };
+    Ok(RunData {
+        epsilon: config.train.epsilon,
+        seed: config.train.seed,
+        warmup: config.train.warmup_steps,
+        total: config.train.total_steps,
+        episodes,
+        evals,
+        final_eval,
+        window: config.train.window,
+    })
+}
+
+/// Reads every evaluation report under `dir` (JSON arrays or JSON lines).
+pub fn load_evals(dir: &Path) -> Result<Vec<EvalReport>> {
+    let mut out = Vec::new();
+    if !dir.exists() {
+        return Ok(out);
+    }
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| Error::io("cannot list", dir, e))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "json" || x == "jsonl"))
+        .collect();
+    files.sort();
+    for f in files {
+        let text = std::fs::read_to_string(&f).map_err(|e| Error::io("cannot read", &f, e))?;
+        if let Ok(v) = serde_json::from_str::<Vec<EvalReport>>(&text) {
+            out.extend(v);
+            continue;
+        }
+        for line in text.lines().filter(|l| l.trim_start().starts_with('{')) {
+            out.push(serde_json::from_str(line).map_err(|e| {
+                Error::Usage(format!("{}: not an evaluation report: {e}", f.display()))
+            })?);
+        }
+    }
+    Ok(out)
+}
+
+/// One row of an aggregated table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Row {
+    /// Row label.
+    pub label: String,
+    /// Column name → summary over seeds.
+    pub cells: BTreeMap<String, Summary>,
+}
+
+/// Everything `report.json` holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    /// Runs found, and how many finished.
+    pub runs: (usize, usize),
+    /// Table 1: success and low-level error rates per method and setting.
+    pub table1: Vec<Row>,
+    /// Table 2: training return per ε, with convergence measures.
+    pub table2: Vec<Row>,
+    /// Table 3: Socratic Models + ExploRLLM over seen / unseen splits.
+    pub table3: Vec<Row>,
+}
+
+fn eps_label(e: f64) -> String {
+    format!("{}", (e * 100.0).round())
+}
+
+const SETTINGS: [&str; 4] = ["SH-NO", "SH-AO", "LH-NO", "LH-AO"];
+
+fn setting(r: &EvalReport) -> String {
+    format!("{}-{}", r.task.to_uppercase(), r.init.to_uppercase())
+}
+
+/// Aggregates the sweep in `dir` and writes `dir/report/`.
+pub fn report(dir: &Path) -> Result<Report> {
+    let plan = load_plan(dir)?;
+    let mut runs = Vec::new();
+    for r in &plan.runs {
+        runs.push(load_run(&dir.join(&r.dir))?);
+    }
+    let finished = runs.iter().filter(|r| !r.final_eval.is_empty()).count();
+    let evals = load_evals(&dir.join("evals"))?;
+    let mut by_eps: BTreeMap<u64, Vec<&RunData>> = BTreeMap::new();
+    for r in &runs {
+        by_eps
+            .entry((r.epsilon * 1000.0).round() as u64)
+            .or_default()
+            .push(r);
+    }
+
+    // Table 1.
+    let mut table1 = Vec::new();
+    for group in by_eps.values() {
+        let mut cells = BTreeMap::new();
+        for s in SETTINGS {
+            let reps: Vec<&EvalReport> = group
+                .iter()
+                .flat_map(|r| r.final_eval.iter())
+                .filter(|e| setting(e) == s && e.colors == "seen" && e.letters == "seen")
+                .collect();
+            if !reps.is_empty() {
+                cells.insert(
+                    format!("success {s}"),
+                    Summary::of(&reps.iter().map(|e| e.success_rate).collect::<Vec<_>>()),
+                );
+                cells.insert(
+                    format!("low-level {s}"),
+                    Summary::of(
+                        &reps
+                            .iter()
+                            .map(|e| e.low_level_error_rate)
+                            .collect::<Vec<_>>(),
+                    ),
+                );
+            }
+        }
+        table1.push(Row {
+            label: crate::train::method_name(group[0].epsilon),
+            cells,
+        });
+    }
+    let mut methods: BTreeMap<String, Vec<&EvalReport>> = BTreeMap::new();
+    for e in evals.iter().filter(|e| {
+        e.colors == "seen" && e.letters == "seen" && !e.method.starts_with("ExploRLLM (")
+    }) {
+        methods.entry(e.method.clone()).or_default().push(e);
+    }
+    for (m, reps) in &methods {
+        let mut cells = BTreeMap::new();
+        for s in SETTINGS {
+            let v: Vec<&&EvalReport> = reps.iter().filter(|e| setting(e) == s).collect();
+            if !v.is_empty() {
+                cells.insert(
+                    format!("success {s}"),
+                    Summary::of(&v.iter().map(|e| e.success_rate).collect::<Vec<_>>()),
+                );
+                cells.insert(
+                    format!("low-level {s}"),
+                    Summary::of(&v.iter().map(|e| e.low_level_error_rate).collect::<Vec<_>>()),
+                );
+            }
+        }
+        table1.push(Row {
+            label: m.clone(),
+            cells,
+        });
+    }
+
+    // Table 2.
+    let mut table2 = Vec::new();
+    for group in by_eps.values() {
+        let ret: Vec<f64> = group
+            .iter()
+            .filter(|r| !r.episodes.is_empty())
+            .map(|r| {
+                let k = r.episodes.len().saturating_sub(r.window);
+                mean(&r.episodes[k..].iter().map(|e| e.1).collect::<Vec<_>>())
+            })
+            .collect();
+        let auc: Vec<f64> = group
+            .iter()
+            .filter(|r| !r.evals.is_empty())
+            .map(|r| mean(&r.evals.iter().map(|e| e.1).collect::<Vec<_>>()))
+            .collect();
+        let to80: Vec<f64> = group
+            .iter()
+            .filter(|r| !r.evals.is_empty())
+            .map(|r| {
+                r.evals
+                    .iter()
+                    .find(|e| e.1 >= CONVERGED_SUCCESS)
+                    .map(|e| e.0 as f64)
+                    .unwrap_or(r.total as f64)
+            })
+            .collect();
+        let mut cells = BTreeMap::new();
+        if !ret.is_empty() {
+            cells.insert("training return".to_string(), Summary::of(&ret));
+        }
+        if !auc.is_empty() {
+            cells.insert("eval AUC".to_string(), Summary::of(&auc));
+            cells.insert("steps to 0.8".to_string(), Summary::of(&to80));
+        }
+        table2.push(Row {
+            label: eps_label(group[0].epsilon),
+            cells,
+        });
+    }
+    if let Some(cap) = methods.get("CaP") {
+        let v: Vec<f64> = cap.iter().map(|e| e.mean_return).collect();
+        let mut cells = BTreeMap::new();
+        cells.insert("training return".to_string(), Summary::of(&v));
+        table2.push(Row {
+            label: "Exploration Policy (eval return)".into(),
+            cells,
+        });
+    }
+
+    // Table 3.
+    let mut table3 = Vec::new();
+    let mut t3: BTreeMap<String, BTreeMap<String, Vec<f64>>> = BTreeMap::new();
+    for e in evals.iter().filter(|e| {
+        e.task == "lh" && (e.method.starts_with("Socratic") || e.method.starts_with("Inner"))
+    }) {
+        let col = match (e.colors.as_str(), e.letters.as_str()) {
+            ("seen", "seen") => "Seen",
+            ("unseen", "seen") => "Unseen Color",
+            ("seen", "unseen") => "Unseen Letters",
+            _ => "Unseen Both",
+        };
+        t3.entry(e.method.clone())
+            .or_default()
+            .entry(col.into())
+            .or_default()
+            .push(e.success_rate);
+    }
+    for (m, cols) in t3 {
+        table3.push(Row {
+            label: m,
+            cells: cols
+                .into_iter()
+                .map(|(k, v)| (k, Summary::of(&v)))
+                .collect(),
+        });
+    }
+
+    let rep = Report {
+        runs: (runs.len(), finished),
+        table1,
+        table2,
+        table3,
+    };
+    let out = dir.join("report");
+    std::fs::create_dir_all(&out).map_err(|e| Error::io("cannot create", &out, e))?;
+    curves(&by_eps, &out)?;
+    crate::checkpoint::write_atomic(
+        &out.join("report.json"),
+        &serde_json::to_vec_pretty(&rep).expect("a report serialises"),
+    )?;
+    crate::checkpoint::write_atomic(
+        &out.join("report.md"),
+        markdown(&rep, &plan.name).as_bytes(),
+    )?;
+    Ok(rep)
+}
+
+fn curves(by_eps: &BTreeMap<u64, Vec<&RunData>>, out: &Path) -> Result<()> {
+    let mut ret_series = Vec::new();
+    let mut eval_series = Vec::new();
+    for group in by_eps.values() {
+        let total = group.iter().map(|r| r.total).max().unwrap_or(1).max(1);
+        let width = (total as f64 / CURVE_BINS as f64).max(1.0);
+        let mut per_bin: Vec<Vec<f64>> = vec![Vec::new(); CURVE_BINS];
+        for r in group {
+            let mut sums = vec![(0.0, 0usize); CURVE_BINS];
+            for &(s, ret, _) in &r.episodes {
+                let b = (((s as f64 - 1.0).max(0.0)) / width) as usize;
+                let b = b.min(CURVE_BINS - 1);
+                sums[b].0 += ret;
+                sums[b].1 += 1;
+            }
+            for (b, (s, n)) in sums.into_iter().enumerate() {
+                if n > 0 {
+                    per_bin[b].push(s / n as f64);
+                }
+            }
+        }
+        let mut pts = Vec::new();
+        let mut band = Vec::new();
+        for (b, v) in per_bin.iter().enumerate() {
+            if v.is_empty() {
+                continue;
+            }
+            let x = (b as f64 + 0.5) * width;
+            let (m, s) = (mean(v), std(v));
+            pts.push((x, m));
+            band.push((x, m - s, m + s));
+        }
+        let name = format!("ε = {}", group[0].epsilon);
+        ret_series.push(Series {
+            name: name.clone(),
+            points: pts,
+            band: Some(band),
+        });
+        let mut steps: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
+        for r in group {
+            for &(s, v) in &r.evals {
+                steps.entry(s).or_default().push(v);
+            }
+        }
+        eval_series.push(Series {
+            name,
+            points: steps.iter().map(|(&s, v)| (s as f64, mean(v))).collect(),
+            band: Some(
+                steps
+                    .iter()
+                    .map(|(&s, v)| (s as f64, mean(v) - std(v), mean(v) + std(v)))
+                    .collect(),
+            ),
+        });
+    }
+    line_chart(
+        &out.join("curves_return.png"),
+        "Training return per ε (mean ± std over seeds)",
+        "environment steps",
+        "episode return",
+        &ret_series,
+    )?;
+    line_chart(
+        &out.join("curves_eval_success.png"),
+        "Evaluation success per ε (mean ± std over seeds)",
+        "environment steps",
+        "success rate",
+        &eval_series,
+    )?;
+    Ok(())
+}
+
+fn cell(row: &Row, key: &str) -> String {
+    row.cells
+        .get(key)
+        .map(|s| s.mean_std())
+        .unwrap_or_else(|| "–".into())
+}
+
+/// Renders the report as Markdown.
+pub fn markdown(rep: &Report, name: &str) -> String {
+    let mut md = format!(
+        "# Report: {name}\n\n{} runs, {} finished. Mean ± sample std over seeds; IQM with a 95 % bootstrap interval in report.json.\n\n",
+        rep.runs.0, rep.runs.1
+    );
+    md.push_str("## Table 1: overall success rate and low-level error rate\n\n| Method | SH NO | SH AO | LH NO | LH AO | LL SH NO | LL SH AO | LL LH NO | LL LH AO |\n|---|---|---|---|---|---|---|---|---|\n");
+    for r in &rep.table1 {
+        md.push_str(&format!("| {} |", r.label));
+        for s in SETTINGS {
+            md.push_str(&format!(" {} |", cell(r, &format!("success {s}"))));
+        }
+        for s in SETTINGS {
+            md.push_str(&format!(" {} |", cell(r, &format!("low-level {s}"))));
+        }
+        md.push('\n');
+    }
+    md.push_str("\n## Table 2: training return and convergence per ε\n\n| Explore ε (%) | training return | IQM [95 % CI] | eval AUC | steps to 0.8 |\n|---|---|---|---|---|\n");
+    for r in &rep.table2 {
+        md.push_str(&format!(
+            "| {} | {} | {} | {} | {} |\n",
+            r.label,
+            cell(r, "training return"),
+            r.cells
+                .get("training return")
+                .map(|s| s.iqm_text())
+                .unwrap_or_else(|| "–".into()),
+            cell(r, "eval AUC"),
+            r.cells
+                .get("steps to 0.8")
+                .map(|s| format!("{:.0}±{:.0}", s.mean, s.std))
+                .unwrap_or_else(|| "–".into()),
+        ));
+    }
+    md.push_str("\n## Table 3: success rate of SH ExploRLLM driven by a planner (LH task)\n\n| Method | Seen | Unseen Color | Unseen Letters |\n|---|---|---|---|\n");
+    for r in &rep.table3 {
+        md.push_str(&format!(
+            "| {} | {} | {} | {} |\n",
+            r.label,
+            cell(r, "Seen"),
+            cell(r, "Unseen Color"),
+            cell(r, "Unseen Letters")
+        ));
+    }
+    md.push_str("\n## Curves\n\n![training return](curves_return.png)\n\n![evaluation success](curves_eval_success.png)\n");
+    md
+}

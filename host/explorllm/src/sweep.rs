@@ -1,1 +1,261 @@
-//! todo
+//! Sweeps over ε and seeds. A sweep folder holds `sweep.json` (the plan),
+//! `runs/<eps>-<seed>/config.toml` per run, and each run's outputs next to
+//! its config. Tasks are idempotent: a finished run (`done.json`) is
+//! skipped, an interrupted one resumes from its latest checkpoint. Runs go
+//! to local worker threads, or `--slurm` writes a job-array script plus a
+//! manifest with one line per run.
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::ExperimentConfig;
+use crate::error::{Error, Result};
+use crate::plugins::Registry;
+use crate::train::{Quiet, TrainOptions, TrainSummary, train};
+
+/// One run of a sweep.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunSpec {
+    /// Position in the plan (the Slurm array index).
+    pub index: usize,
+    /// ε of this run.
+    pub epsilon: f64,
+    /// Seed of this run.
+    pub seed: u64,
+    /// The run folder, relative to the sweep folder.
+    pub dir: PathBuf,
+}
+
+/// The plan of a sweep (`sweep.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SweepPlan {
+    /// Name of the base config.
+    pub name: String,
+    /// The ε values.
+    pub eps: Vec<f64>,
+    /// The seeds.
+    pub seeds: Vec<u64>,
+    /// The runs, ε-major.
+    pub runs: Vec<RunSpec>,
+}
+
+/// Parses `0,0.1,0.5`.
+pub fn parse_eps(text: &str) -> std::result::Result<Vec<f64>, String> {
+    let v: std::result::Result<Vec<f64>, _> =
+        text.split(',').map(|s| s.trim().parse::<f64>()).collect();
+    let v = v.map_err(|e| format!("--eps `{text}`: {e}; write e.g. 0,0.2,0.5"))?;
+    if let Some(bad) = v.iter().find(|e| !(0.0..=1.0).contains(*e)) {
+        return Err(format!("--eps: {bad} is outside [0, 1]"));
+    }
+    if v.is_empty() {
+        return Err("--eps needs at least one value".into());
+    }
+    Ok(v)
+}
+
+/// Parses `0..6` (end exclusive) or `0,1,5`.
+pub fn parse_seeds(text: &str) -> std::result::Result<Vec<u64>, String> {
+    let bad =
+        |e: std::num::ParseIntError| format!("--seeds `{text}`: {e}; write e.g. 0..6 or 0,1,2");
+    if let Some((a, b)) = text.split_once("..") {
+        let (a, b): (u64, u64) = (
+            a.trim().parse().map_err(bad)?,
+            b.trim().parse().map_err(bad)?,
+        );
+        if b <= a {
+            return Err(format!("--seeds `{text}` is empty (the end is exclusive)"));
+        }
+        Ok((a..b).collect())
+    } else {
+        text.split(',')
+            .map(|s| s.trim().parse().map_err(bad))
+            .collect()
+    }
+}
+
+/// The folder name of a run.
+pub fn run_name(epsilon: f64, seed: u64) -> String {
+    format!("eps{epsilon:.2}-seed{seed}")
+}
+
+/// Writes the plan and one config per run under `dir` (existing run
+/// configs must match, so a sweep can be re-planned and continued).
+pub fn plan(base: &ExperimentConfig, eps: &[f64], seeds: &[u64], dir: &Path) -> Result<SweepPlan> {
+    let mut runs = Vec::new();
+    for &e in eps {
+        for &s in seeds {
+            let rel = PathBuf::from("runs").join(run_name(e, s));
+            let mut c = base.clone();
+            c.train.epsilon = e;
+            c.train.seed = s;
+            c.name = format!("{}-{}", base.name, run_name(e, s));
+            c.validate(&dir.join(&rel).join("config.toml"))?;
+            let run_dir = dir.join(&rel);
+            std::fs::create_dir_all(&run_dir)
+                .map_err(|er| Error::io("cannot create", &run_dir, er))?;
+            let path = run_dir.join("config.toml");
+            let text = c.to_toml();
+            if path.exists() {
+                let old = std::fs::read_to_string(&path)
+                    .map_err(|er| Error::io("cannot read", &path, er))?;
+                if old != text {
+                    return Err(Error::Usage(format!(
+                        "{} exists with another config; use a fresh sweep folder or restore the old base config",
+                        path.display()
+                    )));
+                }
+            } else {
+                crate::checkpoint::write_atomic(&path, text.as_bytes())?;
+            }
+            runs.push(RunSpec {
+                index: runs.len(),
+                epsilon: e,
+                seed: s,
+                dir: rel,
+            });
+        }
+    }
+    let p = SweepPlan {
+        name: base.name.clone(),
+        eps: eps.to_vec(),
+        seeds: seeds.to_vec(),
+        runs,
+    };
+    let json = serde_json::to_vec_pretty(&p).expect("a plan serialises");
+    crate::checkpoint::write_atomic(&dir.join("sweep.json"), &json)?;
+    Ok(p)
+}
+
+/// Reads `sweep.json`.
+pub fn load_plan(dir: &Path) -> Result<SweepPlan> {
+    let p = dir.join("sweep.json");
+    let text = std::fs::read(&p).map_err(|e| Error::io("cannot read", &p, e))?;
+    serde_json::from_slice(&text)
+        .map_err(|e| Error::Usage(format!("{} is not a sweep plan: {e}", p.display())))
+}
+
+/// Runs one planned run (skipped when done, resumed when interrupted).
+pub fn run_one(dir: &Path, run: &RunSpec, registry: &Registry) -> Result<TrainSummary> {
+    let run_dir = dir.join(&run.dir);
+    let config = ExperimentConfig::load(&run_dir.join("config.toml"))?;
+    train(
+        &config,
+        registry,
+        &run_dir,
+        &TrainOptions {
+            resume: true,
+            stop_at: None,
+        },
+        &mut Quiet,
+    )
+}
+
+/// Called as each run of a local sweep ends: (runs done, runs in total, the run, its result).
+pub type RunProgress<'a> = dyn Fn(usize, usize, &RunSpec, &Result<TrainSummary>) + Sync + 'a;
+
+/// Runs the plan on `workers` local threads; `progress(done, total, run,
+/// result)` is called as each run ends. Returns one result per run.
+pub fn run_local(
+    dir: &Path,
+    plan: &SweepPlan,
+    registry: &Registry,
+    workers: usize,
+    progress: &RunProgress<'_>,
+) -> Vec<(RunSpec, Result<TrainSummary>)> {
+    let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let results = Mutex::new(Vec::new());
+    std::thread::scope(|s| {
+        for _ in 0..workers.max(1) {
+            s.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::SeqCst);
+                    let Some(run) = plan.runs.get(i) else { break };
+                    let r = run_one(dir, run, registry);
+                    let d = done.fetch_add(1, Ordering::SeqCst) + 1;
+                    progress(d, plan.runs.len(), run, &r);
+                    results
+                        .lock()
+                        .expect("no worker panics while holding the lock")
+                        .push((run.clone(), r));
+                }
+            });
+        }
+    });
+    let mut v = results.into_inner().expect("workers are done");
+    v.sort_by_key(|(r, _)| r.index);
+    v
+}
+
+/// Writes `manifest.tsv` (index, ε, seed, run folder, command) and
+/// `sweep.sbatch` (a Slurm job array running line `$SLURM_ARRAY_TASK_ID`
+/// of the manifest) into `slurm_dir`. `binary` is how a node calls explorllm.
+pub fn write_slurm(
+    dir: &Path,
+    plan: &SweepPlan,
+    slurm_dir: &Path,
+    binary: &str,
+) -> Result<(PathBuf, PathBuf)> {
+    std::fs::create_dir_all(slurm_dir).map_err(|e| Error::io("cannot create", slurm_dir, e))?;
+    let abs = std::fs::canonicalize(dir).map_err(|e| Error::io("cannot resolve", dir, e))?;
+    let mut manifest = String::from("# index\tepsilon\tseed\trun_dir\tcommand\n");
+    for r in &plan.runs {
+        let run_dir = abs.join(&r.dir);
+        manifest.push_str(&format!(
+            "{}\t{}\t{}\t{}\t{binary} train {}/config.toml --out {} --resume --quiet\n",
+            r.index,
+            r.epsilon,
+            r.seed,
+            run_dir.display(),
+            run_dir.display(),
+            run_dir.display()
+        ));
+    }
+    let mpath = slurm_dir.join("manifest.tsv");
+    crate::checkpoint::write_atomic(&mpath, manifest.as_bytes())?;
+    let mabs = std::fs::canonicalize(&mpath).map_err(|e| Error::io("cannot resolve", &mpath, e))?;
+    let script = format!(
+        "#!/bin/bash\n\
+         # Job array for the sweep in {sweep}: one task per line of the manifest.\n\
+         # Tasks are idempotent: a finished run is skipped, an interrupted one resumes,\n\
+         # so the array (or single tasks of it) can simply be submitted again.\n\
+         #SBATCH --job-name={name}\n\
+         #SBATCH --array=0-{last}\n\
+         #SBATCH --cpus-per-task=2\n\
+         #SBATCH --mem=8G\n\
+         #SBATCH --time=04:00:00\n\
+         #SBATCH --output={slurm}/%A_%a.out\n\
+         set -euo pipefail\n\
+         line=$(grep -v '^#' {manifest} | awk -F'\\t' -v i=\"$SLURM_ARRAY_TASK_ID\" '$1 == i {{print $5}}')\n\
+         if [ -z \"$line\" ]; then echo \"no task $SLURM_ARRAY_TASK_ID in the manifest\" >&2; exit 1; fi\n\
+         echo \"$line\"\n\
+         eval \"$line\"\n",
+        sweep = abs.display(),
+        name = plan.name,
+        last = plan.runs.len().saturating_sub(1),
+        slurm = std::fs::canonicalize(slurm_dir)
+            .map_err(|e| Error::io("cannot resolve", slurm_dir, e))?
+            .display(),
+        manifest = mabs.display(),
+    );
+    let spath = slurm_dir.join("sweep.sbatch");
+    crate::checkpoint::write_atomic(&spath, script.as_bytes())?;
+    Ok((mpath, spath))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_eps_and_seeds() {
+        assert_eq!(parse_eps("0,0.1, 0.9").unwrap(), vec![0.0, 0.1, 0.9]);
+        assert!(parse_eps("0,2").is_err());
+        assert_eq!(parse_seeds("0..6").unwrap(), vec![0, 1, 2, 3, 4, 5]);
+        assert_eq!(parse_seeds("3,5").unwrap(), vec![3, 5]);
+        assert!(parse_seeds("5..5").is_err());
+    }
+}

@@ -977,8 +977,7 @@ impl Default for TabularLearner {
 
 fn argmax_or(v: &[f32], stride: usize, offset: usize, n: usize, none: usize) -> usize {
     (0..n)
-        .filter(|&i| v.get(i * stride + offset).copied().unwrap_or(0.0) > 0.5)
-        .next()
+        .find(|&i| v.get(i * stride + offset).copied().unwrap_or(0.0) > 0.5)
         .unwrap_or(none)
 }
 

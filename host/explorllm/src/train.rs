@@ -144,15 +144,24 @@ pub struct TrainSummary {
 }
 
 /// Builds an environment for `task` with the detector of `detector`.
-pub fn build_env(config: &ExperimentConfig, registry: &Registry, task: explorllm_api::TaskConfig, detector: &PluginSection) -> Result<Env> {
+pub fn build_env(
+    config: &ExperimentConfig,
+    registry: &Registry,
+    task: explorllm_api::TaskConfig,
+    detector: &PluginSection,
+) -> Result<Env> {
     let sim = registry.sim(&config.sim.plugin, &config.sim.settings_text(&[]))?;
-    let perception = registry.perception(&config.perception.plugin, &config.perception.settings_text(&[]))?;
+    let perception = registry.perception(
+        &config.perception.plugin,
+        &config.perception.settings_text(&[]),
+    )?;
     let first = registry.detector(&detector.plugin, &detector.settings_text(&[]))?;
     let factory: Option<DetectorFactory> = detector.episode_seed_key.clone().map(|key| {
         let reg = registry.clone();
         let section = detector.clone();
         let f: DetectorFactory = std::sync::Arc::new(move |seed: u64| {
-            let text = section.settings_text(&[(key.as_str(), toml::Value::Integer((seed >> 1) as i64))]);
+            let text =
+                section.settings_text(&[(key.as_str(), toml::Value::Integer((seed >> 1) as i64))]);
             Ok(reg.detector(&section.plugin, &text)?)
         });
         f
@@ -166,17 +175,28 @@ pub fn build_learner(config: &ExperimentConfig, registry: &Registry) -> Result<B
     let extra: Vec<(&str, toml::Value)> = if a.settings.contains_key("seed") {
         vec![]
     } else {
-        vec![("seed", toml::Value::Integer((config.train.seed & (i64::MAX as u64)) as i64))]
+        vec![(
+            "seed",
+            toml::Value::Integer((config.train.seed & (i64::MAX as u64)) as i64),
+        )]
     };
     Ok(registry.algorithm(&a.plugin, &a.settings_text(&extra))?)
 }
 
 fn mean(v: &[f64]) -> f64 {
-    if v.is_empty() { 0.0 } else { v.iter().sum::<f64>() / v.len() as f64 }
+    if v.is_empty() {
+        0.0
+    } else {
+        v.iter().sum::<f64>() / v.len() as f64
+    }
 }
 
 /// The evaluation task for `init` (seen splits, the evaluation step cap).
-pub fn eval_task(config: &ExperimentConfig, task: crate::config::TaskName, init: crate::config::InitName) -> explorllm_api::TaskConfig {
+pub fn eval_task(
+    config: &ExperimentConfig,
+    task: crate::config::TaskName,
+    init: crate::config::InitName,
+) -> explorllm_api::TaskConfig {
     explorllm_api::TaskConfig {
         task: task.kind(),
         init: init.mode(),
@@ -192,7 +212,13 @@ pub fn method_name(epsilon: f64) -> String {
 }
 
 /// Trains as `config` says into `out`. See the module docs.
-pub fn train(config: &ExperimentConfig, registry: &Registry, out: &Path, opts: &TrainOptions, obs: &mut dyn TrainObserver) -> Result<TrainSummary> {
+pub fn train(
+    config: &ExperimentConfig,
+    registry: &Registry,
+    out: &Path,
+    opts: &TrainOptions,
+    obs: &mut dyn TrainObserver,
+) -> Result<TrainSummary> {
     let session = Instant::now();
     std::fs::create_dir_all(out).map_err(|e| Error::io("cannot create", out, e))?;
     let config_toml = config.to_toml();
@@ -205,7 +231,8 @@ pub fn train(config: &ExperimentConfig, registry: &Registry, out: &Path, opts: &
                 out.display()
             )));
         }
-        let text = std::fs::read_to_string(&done_path).map_err(|e| Error::io("cannot read", &done_path, e))?;
+        let text = std::fs::read_to_string(&done_path)
+            .map_err(|e| Error::io("cannot read", &done_path, e))?;
         obs.message("this run is already finished");
         return serde_json::from_str(&text).map_err(|e| Error::Checkpoint {
             path: done_path.clone(),
@@ -232,13 +259,20 @@ pub fn train(config: &ExperimentConfig, registry: &Registry, out: &Path, opts: &
             if c.loop_state.version != LOOP_STATE_VERSION {
                 return Err(Error::Checkpoint {
                     path: dir.clone(),
-                    message: format!("has loop-state version {}, this build reads {LOOP_STATE_VERSION}", c.loop_state.version),
+                    message: format!(
+                        "has loop-state version {}, this build reads {LOOP_STATE_VERSION}",
+                        c.loop_state.version
+                    ),
                 });
             }
-            learner
-                .load_state(&c.learner)
-                .map_err(|e| Error::plugin(format!("learner.load_state from {}", dir.display()), e))?;
-            obs.message(&format!("resuming from {} at step {}", dir.display(), c.loop_state.step));
+            learner.load_state(&c.learner).map_err(|e| {
+                Error::plugin(format!("learner.load_state from {}", dir.display()), e)
+            })?;
+            obs.message(&format!(
+                "resuming from {} at step {}",
+                dir.display(),
+                c.loop_state.step
+            ));
             c.loop_state
         }
         _ => LoopState {
@@ -251,7 +285,11 @@ pub fn train(config: &ExperimentConfig, registry: &Registry, out: &Path, opts: &
             action_rng: SavedRng::save(&stream(config.train.seed, "actions")),
             recent_returns: vec![],
             recent_success: vec![],
-            next_eval: if config.eval.every > 0 { config.eval.every } else { u64::MAX },
+            next_eval: if config.eval.every > 0 {
+                config.eval.every
+            } else {
+                u64::MAX
+            },
             next_checkpoint: config.train.checkpoint_every,
             next_log: config.train.log_every,
             metric_sums: BTreeMap::new(),
@@ -261,23 +299,53 @@ pub fn train(config: &ExperimentConfig, registry: &Registry, out: &Path, opts: &
         },
     };
     checkpoint::write_atomic(&out.join("config.toml"), config_toml.as_bytes())?;
-    let keep = previous.as_ref().filter(|_| opts.resume).map(|_| state.step);
+    let keep = previous
+        .as_ref()
+        .filter(|_| opts.resume)
+        .map(|_| state.step);
     let mut episodes_csv = CsvLog::open(
         &out.join("episodes.csv"),
-        &["step", "episode", "return", "length", "success", "explore_steps", "low_level_errors", "high_level_errors"],
+        &[
+            "step",
+            "episode",
+            "return",
+            "length",
+            "success",
+            "explore_steps",
+            "low_level_errors",
+            "high_level_errors",
+        ],
         keep.or(Some(0)),
     )?;
-    let mut metrics_csv = CsvLog::open(&out.join("metrics.csv"), &["step", "name", "value"], keep.or(Some(0)))?;
+    let mut metrics_csv = CsvLog::open(
+        &out.join("metrics.csv"),
+        &["step", "name", "value"],
+        keep.or(Some(0)),
+    )?;
     let mut eval_csv = CsvLog::open(
         &out.join("eval.csv"),
-        &["step", "init", "episodes", "success_rate", "low_level_error_rate", "mean_return"],
+        &[
+            "step",
+            "init",
+            "episodes",
+            "success_rate",
+            "low_level_error_rate",
+            "mean_return",
+        ],
         keep.or(Some(0)),
     )?;
     let tb_dir = out.join("tb");
-    let mut tb = EventWriter::create(&tb_dir).map_err(|e| Error::io("cannot create", &tb_dir, e))?;
+    let mut tb =
+        EventWriter::create(&tb_dir).map_err(|e| Error::io("cannot create", &tb_dir, e))?;
 
-    let mut mix_rng = state.mix_rng.restore().map_err(|m| Error::Checkpoint { path: out.into(), message: m })?;
-    let mut action_rng = state.action_rng.restore().map_err(|m| Error::Checkpoint { path: out.into(), message: m })?;
+    let mut mix_rng = state.mix_rng.restore().map_err(|m| Error::Checkpoint {
+        path: out.into(),
+        message: m,
+    })?;
+    let mut action_rng = state.action_rng.restore().map_err(|m| Error::Checkpoint {
+        path: out.into(),
+        message: m,
+    })?;
     let schedule = Schedule {
         epsilon: config.train.epsilon,
         warmup_steps: config.train.warmup_steps,
@@ -289,7 +357,11 @@ pub fn train(config: &ExperimentConfig, registry: &Registry, out: &Path, opts: &
     } else {
         None
     };
-    let eval_detector = config.eval.detector.clone().unwrap_or_else(|| config.detector.clone());
+    let eval_detector = config
+        .eval
+        .detector
+        .clone()
+        .unwrap_or_else(|| config.detector.clone());
     let mut eval_env: Option<Env> = None;
     let total = config.train.total_steps;
     let session_start_step = state.step;
@@ -299,16 +371,26 @@ pub fn train(config: &ExperimentConfig, registry: &Registry, out: &Path, opts: &
     while state.step < total {
         let ep_seed = derive_seed(config.train.seed, "train-episode", state.episode);
         env.reset(ep_seed)?;
-        let (mut ret, mut len, mut explored, mut lle, mut hle, mut success) = (0.0f64, 0u32, 0u32, 0u32, 0u32, false);
+        let (mut ret, mut len, mut explored, mut lle, mut hle, mut success) =
+            (0.0f64, 0u32, 0u32, 0u32, 0u32, false);
         loop {
             let source = schedule.draw(state.step, &mut mix_rng);
             let observation = env.perceived().agent.clone();
             let mut action = None;
             let mut used = source;
             if source == ActionSource::Explorer {
-                let p = policy.as_deref_mut().expect("a policy exists when epsilon > 0");
+                let p = policy
+                    .as_deref_mut()
+                    .expect("a policy exists when epsilon > 0");
                 let ps = env.policy_state();
-                match exploration_action(p, env.perception(), env.perceived(), &ps, &mut action_rng, &mut state.counts.repairs) {
+                match exploration_action(
+                    p,
+                    env.perception(),
+                    env.perceived(),
+                    &ps,
+                    &mut action_rng,
+                    &mut state.counts.repairs,
+                ) {
                     Ok((_, a)) => action = Some(a),
                     Err(_) => {
                         state.counts.policy_faults += 1;
@@ -356,9 +438,9 @@ pub fn train(config: &ExperimentConfig, registry: &Registry, out: &Path, opts: &
             }
             if state.step >= config.train.learning_starts {
                 for _ in 0..config.train.gradient_steps {
-                    let metrics = learner
-                        .update()
-                        .map_err(|e| Error::plugin(format!("learner.update at step {}", state.step), e))?;
+                    let metrics = learner.update().map_err(|e| {
+                        Error::plugin(format!("learner.update at step {}", state.step), e)
+                    })?;
                     if !metrics.is_empty() {
                         state.updates += 1;
                     }
@@ -376,17 +458,32 @@ pub fn train(config: &ExperimentConfig, registry: &Registry, out: &Path, opts: &
                     ("train/recent_return".into(), mean(&state.recent_returns)),
                     (
                         "train/recent_success".into(),
-                        mean(&state.recent_success.iter().map(|&b| f64::from(u8::from(b))).collect::<Vec<_>>()),
+                        mean(
+                            &state
+                                .recent_success
+                                .iter()
+                                .map(|&b| f64::from(u8::from(b)))
+                                .collect::<Vec<_>>(),
+                        ),
                     ),
                     (
                         "train/explore_fraction".into(),
                         state.window_steps.1 as f64 / state.window_steps.0.max(1) as f64,
                     ),
                     ("train/episodes".into(), state.episode as f64),
-                    ("train/policy_faults".into(), state.counts.policy_faults as f64),
-                    ("train/map_repairs".into(), state.counts.repairs.repaired() as f64),
+                    (
+                        "train/policy_faults".into(),
+                        state.counts.policy_faults as f64,
+                    ),
+                    (
+                        "train/map_repairs".into(),
+                        state.counts.repairs.repaired() as f64,
+                    ),
                     ("train/updates".into(), state.updates as f64),
-                    ("time/steps_per_s".into(), (state.step - session_start_step) as f64 / elapsed),
+                    (
+                        "time/steps_per_s".into(),
+                        (state.step - session_start_step) as f64 / elapsed,
+                    ),
                 ];
                 for (k, (sum, n)) in std::mem::take(&mut state.metric_sums) {
                     rows.push((format!("learner/{k}"), sum / n.max(1) as f64));
@@ -395,9 +492,12 @@ pub fn train(config: &ExperimentConfig, registry: &Registry, out: &Path, opts: &
                 for (k, v) in &rows {
                     metrics_csv.row(&[state.step.to_string(), k.clone(), format!("{v}")])?;
                 }
-                let scalars: Vec<(&str, f32)> = rows.iter().map(|(k, v)| (k.as_str(), *v as f32)).collect();
-                tb.scalars(state.step, &scalars).map_err(|e| Error::io("cannot write", tb.path(), e))?;
-                tb.flush().map_err(|e| Error::io("cannot write", tb.path(), e))?;
+                let scalars: Vec<(&str, f32)> =
+                    rows.iter().map(|(k, v)| (k.as_str(), *v as f32)).collect();
+                tb.scalars(state.step, &scalars)
+                    .map_err(|e| Error::io("cannot write", tb.path(), e))?;
+                tb.flush()
+                    .map_err(|e| Error::io("cannot write", tb.path(), e))?;
                 metrics_csv.flush()?;
             }
             if opts.stop_at.is_some_and(|s| state.step >= s) {
@@ -432,14 +532,25 @@ pub fn train(config: &ExperimentConfig, registry: &Registry, out: &Path, opts: &
             lle.to_string(),
             hle.to_string(),
         ])?;
-        tb.scalars(state.step, &[("episode/return", ret as f32), ("episode/success", f32::from(u8::from(success)))])
-            .map_err(|e| Error::io("cannot write", tb.path(), e))?;
+        tb.scalars(
+            state.step,
+            &[
+                ("episode/return", ret as f32),
+                ("episode/success", f32::from(u8::from(success))),
+            ],
+        )
+        .map_err(|e| Error::io("cannot write", tb.path(), e))?;
         if state.step >= state.next_eval {
             while state.next_eval <= state.step {
                 state.next_eval += config.eval.every;
             }
             if eval_env.is_none() {
-                eval_env = Some(build_env(config, registry, config.task.train_task(), &eval_detector)?);
+                eval_env = Some(build_env(
+                    config,
+                    registry,
+                    config.task.train_task(),
+                    &eval_detector,
+                )?);
             }
             let e = eval_env.as_mut().expect("built above");
             let spec = EvalSpec {
@@ -451,7 +562,11 @@ pub fn train(config: &ExperimentConfig, registry: &Registry, out: &Path, opts: &
             let rep = evaluate(
                 Method::Agent,
                 e,
-                Actors { learner: Some(learner.as_mut()), policy: None, planner: None },
+                Actors {
+                    learner: Some(learner.as_mut()),
+                    policy: None,
+                    planner: None,
+                },
                 &spec,
                 &method_name(config.train.epsilon),
                 &eval_detector.plugin.to_string(),
@@ -465,8 +580,14 @@ pub fn train(config: &ExperimentConfig, registry: &Registry, out: &Path, opts: &
                 format!("{}", rep.mean_return),
             ])?;
             eval_csv.flush()?;
-            tb.scalars(state.step, &[("eval/success_rate", rep.success_rate as f32), ("eval/low_level_error_rate", rep.low_level_error_rate as f32)])
-                .map_err(|e| Error::io("cannot write", tb.path(), e))?;
+            tb.scalars(
+                state.step,
+                &[
+                    ("eval/success_rate", rep.success_rate as f32),
+                    ("eval/low_level_error_rate", rep.low_level_error_rate as f32),
+                ],
+            )
+            .map_err(|e| Error::io("cannot write", tb.path(), e))?;
             state.last_eval_success = Some(rep.success_rate);
             obs.message(&format!(
                 "step {}: evaluation success {:.2}, low-level errors {:.2} ({} episodes)",
@@ -480,7 +601,13 @@ pub fn train(config: &ExperimentConfig, registry: &Registry, out: &Path, opts: &
             episode: state.episode,
             steps_per_s: (state.step - session_start_step) as f64 / elapsed,
             recent_return: mean(&state.recent_returns),
-            recent_success: mean(&state.recent_success.iter().map(|&b| f64::from(u8::from(b))).collect::<Vec<_>>()),
+            recent_success: mean(
+                &state
+                    .recent_success
+                    .iter()
+                    .map(|&b| f64::from(u8::from(b)))
+                    .collect::<Vec<_>>(),
+            ),
             explore_fraction: state.counts.explorer as f64 / state.step.max(1) as f64,
             last_eval_success: state.last_eval_success,
         });
@@ -490,18 +617,41 @@ pub fn train(config: &ExperimentConfig, registry: &Registry, out: &Path, opts: &
             }
             episodes_csv.flush()?;
             metrics_csv.flush()?;
-            save_checkpoint(&ckpt_root, &checkpoint::step_name(state.step), learner.as_mut(), &mut state, &mix_rng, &action_rng, &config_toml, session.elapsed().as_secs_f64())?;
+            save_checkpoint(
+                &ckpt_root,
+                &checkpoint::step_name(state.step),
+                learner.as_mut(),
+                &mut state,
+                &mix_rng,
+                &action_rng,
+                &config_toml,
+                session.elapsed().as_secs_f64(),
+            )?;
         }
     }
     episodes_csv.flush()?;
     metrics_csv.flush()?;
-    save_checkpoint(&ckpt_root, "final", learner.as_mut(), &mut state, &mix_rng, &action_rng, &config_toml, session.elapsed().as_secs_f64())?;
+    save_checkpoint(
+        &ckpt_root,
+        "final",
+        learner.as_mut(),
+        &mut state,
+        &mix_rng,
+        &action_rng,
+        &config_toml,
+        session.elapsed().as_secs_f64(),
+    )?;
 
     // Final evaluation: the training task in every configured init, 50 episodes.
     let mut final_eval = Vec::new();
     let e = match eval_env.as_mut() {
         Some(e) => e,
-        None => eval_env.insert(build_env(config, registry, config.task.train_task(), &eval_detector)?),
+        None => eval_env.insert(build_env(
+            config,
+            registry,
+            config.task.train_task(),
+            &eval_detector,
+        )?),
     };
     for &init in &config.eval.inits {
         let spec = EvalSpec {
@@ -513,7 +663,11 @@ pub fn train(config: &ExperimentConfig, registry: &Registry, out: &Path, opts: &
         let mut rep = evaluate(
             Method::Agent,
             e,
-            Actors { learner: Some(learner.as_mut()), policy: None, planner: None },
+            Actors {
+                learner: Some(learner.as_mut()),
+                policy: None,
+                planner: None,
+            },
             &spec,
             &method_name(config.train.epsilon),
             &eval_detector.plugin.to_string(),
@@ -544,7 +698,10 @@ pub fn train(config: &ExperimentConfig, registry: &Registry, out: &Path, opts: &
         final_eval,
         interrupted: false,
     };
-    checkpoint::write_atomic(&done_path, &serde_json::to_vec_pretty(&summary).expect("summary serialises"))?;
+    checkpoint::write_atomic(
+        &done_path,
+        &serde_json::to_vec_pretty(&summary).expect("summary serialises"),
+    )?;
     obs.finish();
     Ok(summary)
 }

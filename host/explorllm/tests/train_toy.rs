@@ -49,14 +49,33 @@ plugin = "builtin:toy-tabular"
 fn trains_evaluates_and_beats_plain_rl() -> anyhow::Result<()> {
     let reg = Registry::with_builtins();
     let t = tempfile::tempdir()?;
-    let with = train(&config(0.2, 2000, 1), &reg, &t.path().join("eps02"), &TrainOptions::default(), &mut Quiet)?;
-    let without = train(&config(0.0, 2000, 1), &reg, &t.path().join("eps0"), &TrainOptions::default(), &mut Quiet)?;
+    let with = train(
+        &config(0.2, 2000, 1),
+        &reg,
+        &t.path().join("eps02"),
+        &TrainOptions::default(),
+        &mut Quiet,
+    )?;
+    let without = train(
+        &config(0.0, 2000, 1),
+        &reg,
+        &t.path().join("eps0"),
+        &TrainOptions::default(),
+        &mut Quiet,
+    )?;
     assert_eq!(with.steps, 2000);
     assert_eq!(without.counts.explorer, 0, "epsilon = 0 is plain RL");
     // After the 300-step warm-up, about 20 % of the remaining 1700 steps explore.
     let frac = with.counts.explorer as f64 / 1700.0;
     assert!((0.15..0.25).contains(&frac), "explore fraction {frac}");
-    for f in ["episodes.csv", "metrics.csv", "eval.csv", "final.json", "done.json", "config.toml"] {
+    for f in [
+        "episodes.csv",
+        "metrics.csv",
+        "eval.csv",
+        "final.json",
+        "done.json",
+        "config.toml",
+    ] {
         assert!(t.path().join("eps02").join(f).exists(), "{f} missing");
     }
     let s_with = with.final_eval[0].success_rate;
@@ -78,19 +97,54 @@ fn trains_evaluates_and_beats_plain_rl() -> anyhow::Result<()> {
         max_steps: None,
     };
     let rep = eval_request(EvalSource::Checkpoint(&t.path().join("eps02")), &reg, &req)?;
-    assert_eq!(rep.success_rate, s_with, "eval CHECKPOINT reproduces the final evaluation");
+    assert_eq!(
+        rep.success_rate, s_with,
+        "eval CHECKPOINT reproduces the final evaluation"
+    );
     std::fs::write(t.path().join("cap.toml"), config(0.2, 400, 0).to_toml())?;
-    let cap = eval_request(EvalSource::Config(&t.path().join("cap.toml")), &reg, &EvalRequest { method: Method::Cap, ..req.clone() })?;
+    let cap = eval_request(
+        EvalSource::Config(&t.path().join("cap.toml")),
+        &reg,
+        &EvalRequest {
+            method: Method::Cap,
+            ..req.clone()
+        },
+    )?;
     println!("CaP success {}", cap.success_rate);
-    assert!(cap.success_rate > 0.3 && cap.success_rate < 1.0, "{}", cap.success_rate);
+    assert!(
+        cap.success_rate > 0.3 && cap.success_rate < 1.0,
+        "{}",
+        cap.success_rate
+    );
     // Baselines on the long-horizon task with the SH agent.
-    let lh = EvalRequest { task: explorllm::config::TaskName::Lh, episodes: 10, ..req.clone() };
+    let lh = EvalRequest {
+        task: explorllm::config::TaskName::Lh,
+        episodes: 10,
+        ..req.clone()
+    };
     for m in [Method::Socratic, Method::InnerMonologue] {
-        let r = eval_request(EvalSource::Checkpoint(&t.path().join("eps02")), &reg, &EvalRequest { method: m, ..lh.clone() })?;
+        let r = eval_request(
+            EvalSource::Checkpoint(&t.path().join("eps02")),
+            &reg,
+            &EvalRequest {
+                method: m,
+                ..lh.clone()
+            },
+        )?;
         println!("{:?} LH success {}", m, r.success_rate);
         assert!(r.mean_steps > 0.0);
     }
-    assert!(eval_request(EvalSource::Checkpoint(&t.path().join("eps02")), &reg, &EvalRequest { method: Method::Socratic, ..req.clone() }).is_err());
+    assert!(
+        eval_request(
+            EvalSource::Checkpoint(&t.path().join("eps02")),
+            &reg,
+            &EvalRequest {
+                method: Method::Socratic,
+                ..req.clone()
+            }
+        )
+        .is_err()
+    );
     Ok(())
 }
 
@@ -102,13 +156,36 @@ fn resume_after_interruption_continues_the_same_run() -> anyhow::Result<()> {
     let a = t.path().join("straight");
     let b = t.path().join("killed");
     train(&cfg, &reg, &a, &TrainOptions::default(), &mut Quiet)?;
-    let stopped = train(&cfg, &reg, &b, &TrainOptions { resume: false, stop_at: Some(1010) }, &mut Quiet)?;
+    let stopped = train(
+        &cfg,
+        &reg,
+        &b,
+        &TrainOptions {
+            resume: false,
+            stop_at: Some(1010),
+        },
+        &mut Quiet,
+    )?;
     assert!(stopped.interrupted);
     // Without --resume an existing run is refused.
     assert!(train(&cfg, &reg, &b, &TrainOptions::default(), &mut Quiet).is_err());
-    let resumed = train(&cfg, &reg, &b, &TrainOptions { resume: true, stop_at: None }, &mut Quiet)?;
+    let resumed = train(
+        &cfg,
+        &reg,
+        &b,
+        &TrainOptions {
+            resume: true,
+            stop_at: None,
+        },
+        &mut Quiet,
+    )?;
     assert_eq!(resumed.steps, 1500);
-    for f in ["episodes.csv", "eval.csv", "final.json", "checkpoints/final/learner.bin"] {
+    for f in [
+        "episodes.csv",
+        "eval.csv",
+        "final.json",
+        "checkpoints/final/learner.bin",
+    ] {
         let x = std::fs::read(a.join(f))?;
         let y = std::fs::read(b.join(f))?;
         if f == "final.json" {
@@ -127,12 +204,25 @@ fn resume_after_interruption_continues_the_same_run() -> anyhow::Result<()> {
     }
     // metrics.csv: every logged step exactly once, the deterministic values equal.
     let rows = |p: &Path| -> Vec<String> {
-        std::fs::read_to_string(p.join("metrics.csv")).unwrap().lines()
-            .filter(|l| !l.contains("steps_per_s")).map(str::to_string).collect()
+        std::fs::read_to_string(p.join("metrics.csv"))
+            .unwrap()
+            .lines()
+            .filter(|l| !l.contains("steps_per_s"))
+            .map(str::to_string)
+            .collect()
     };
     assert_eq!(rows(&a), rows(&b));
     // A finished run resumed again is skipped.
-    let again = train(&cfg, &reg, &b, &TrainOptions { resume: true, stop_at: None }, &mut Quiet)?;
+    let again = train(
+        &cfg,
+        &reg,
+        &b,
+        &TrainOptions {
+            resume: true,
+            stop_at: None,
+        },
+        &mut Quiet,
+    )?;
     assert_eq!(again.steps, 1500);
     Ok(())
 }
@@ -142,15 +232,23 @@ fn configs_are_refused_with_the_field_named() {
     let good = config(0.2, 400, 0).to_toml();
     assert!(ExperimentConfig::parse(&good, Path::new("x.toml")).is_ok());
     let bad = good.replace("epsilon = 0.2", "epsilon = 1.5");
-    let e = ExperimentConfig::parse(&bad, Path::new("x.toml")).unwrap_err().to_string();
+    let e = ExperimentConfig::parse(&bad, Path::new("x.toml"))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("x.toml") && e.contains("train.epsilon"), "{e}");
     let bad = good.replace("[train]", "[train]\nepsilonn = 0.1");
-    let e = ExperimentConfig::parse(&bad, Path::new("y.toml")).unwrap_err().to_string();
+    let e = ExperimentConfig::parse(&bad, Path::new("y.toml"))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("y.toml") && e.contains("epsilonn"), "{e}");
     let bad = good.replace("builtin:toy-tabular", "toy-tabular");
-    let e = ExperimentConfig::parse(&bad, Path::new("z.toml")).unwrap_err().to_string();
+    let e = ExperimentConfig::parse(&bad, Path::new("z.toml"))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("builtin:NAME"), "{e}");
     let bad = good.replace("warmup_steps = 300", "warmup_steps = 3000");
-    let e = ExperimentConfig::parse(&bad, Path::new("z.toml")).unwrap_err().to_string();
+    let e = ExperimentConfig::parse(&bad, Path::new("z.toml"))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("train.warmup_steps"), "{e}");
 }

@@ -1,0 +1,102 @@
+//! A small ε × seed sweep on the toy plugins, its report, and the Slurm files.
+
+use std::path::Path;
+
+use explorllm::sweep::{load_plan, parse_eps, parse_seeds, plan, run_local, write_slurm};
+use explorllm::{ExperimentConfig, Registry};
+
+const BASE: &str = r#"
+name = "toy-sweep"
+[task]
+task = "sh"
+[train]
+total_steps = 800
+warmup_steps = 200
+epsilon = 0.2
+log_every = 100
+checkpoint_every = 300
+window = 30
+[eval]
+every = 200
+periodic_episodes = 8
+episodes = 10
+inits = ["no", "ao"]
+[sim]
+plugin = "builtin:toy-tabletop"
+[detector]
+plugin = "builtin:toy-ground-truth"
+[policy]
+plugin = "builtin:toy-rule"
+[algorithm]
+plugin = "builtin:toy-tabular"
+"#;
+
+#[test]
+fn sweep_runs_skips_finished_runs_and_reports() -> anyhow::Result<()> {
+    let t = tempfile::tempdir()?;
+    let dir = t.path();
+    let base = ExperimentConfig::parse(BASE, Path::new("<test>"))?;
+    let p = plan(
+        &base,
+        &parse_eps("0,0.5").unwrap(),
+        &parse_seeds("0..2").unwrap(),
+        dir,
+    )?;
+    assert_eq!(p.runs.len(), 4);
+    let reg = Registry::with_builtins();
+    let results = run_local(dir, &p, &reg, 2, &|_, _, _, _| {});
+    for (r, res) in &results {
+        let s = res
+            .as_ref()
+            .map_err(|e| anyhow::anyhow!("{}: {e}", r.dir.display()))?;
+        assert_eq!(s.steps, 800);
+    }
+    // Re-planning the same sweep is allowed; running it again skips every run.
+    let p2 = plan(&base, &p.eps, &p.seeds, dir)?;
+    assert_eq!(p2, load_plan(dir)?);
+    let t0 = std::time::Instant::now();
+    for (_, res) in run_local(dir, &p2, &reg, 1, &|_, _, _, _| {}) {
+        assert!(res.is_ok());
+    }
+    assert!(
+        t0.elapsed().as_secs_f64() < 2.0,
+        "finished runs are skipped"
+    );
+
+    // An evaluation report of a baseline, as `explorllm eval --save` would write it.
+    std::fs::create_dir_all(dir.join("evals"))?;
+    let mut cap = results[0].1.as_ref().unwrap().final_eval[0].clone();
+    cap.method = "CaP".into();
+    std::fs::write(
+        dir.join("evals/cap.jsonl"),
+        serde_json::to_string(&cap)? + "\n",
+    )?;
+
+    let rep = explorllm::report::report(dir)?;
+    assert_eq!(rep.runs, (4, 4));
+    assert_eq!(rep.table1.len(), 3, "two ε rows and CaP");
+    assert_eq!(rep.table1[0].cells["success SH-NO"].n, 2);
+    assert!(rep.table1[0].cells.contains_key("success SH-AO"));
+    assert_eq!(rep.table2.len(), 3);
+    for f in [
+        "report.md",
+        "report.json",
+        "curves_return.png",
+        "curves_eval_success.png",
+    ] {
+        assert!(dir.join("report").join(f).exists(), "{f}");
+    }
+    let md = std::fs::read_to_string(dir.join("report/report.md"))?;
+    assert!(
+        md.contains("ExploRLLM (50%)") && md.contains("| CaP |"),
+        "{md}"
+    );
+
+    let (manifest, script) = write_slurm(dir, &p, &dir.join("slurm"), "explorllm")?;
+    let m = std::fs::read_to_string(manifest)?;
+    assert_eq!(m.lines().filter(|l| !l.starts_with('#')).count(), 4);
+    assert!(m.contains("--resume"));
+    let s = std::fs::read_to_string(script)?;
+    assert!(s.contains("#SBATCH --array=0-3"));
+    Ok(())
+}
