@@ -9,15 +9,10 @@ use explorllm_vision::{DetectorConfig, ImageView, PixelDetectorCore};
 
 use crate::error::PerceptionError;
 
-/// Settings tuned for the `explorllm-sim` renderer of the `explorllm`
-/// preset (224 × 224 px at 2.679 mm/px): its camera maps world y to rows
-/// top-down, which mirrors the meshes' x-y plane, so the silhouettes are
-/// matched mirrored.
+/// The default settings: [`DetectorConfig::default`], tuned for the
+/// `explorllm-sim` renderer (the Wasm plugin uses the same).
 pub fn default_config() -> DetectorConfig {
-    DetectorConfig {
-        chirality: explorllm_vision::silhouette::Chirality::Mirrored,
-        ..DetectorConfig::default()
-    }
+    DetectorConfig::default()
 }
 
 /// Colour + height segmentation, components, bowl/letter by size, letter

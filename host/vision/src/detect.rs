@@ -22,8 +22,9 @@ use crate::math::sqrt;
 use crate::segment::{Component, components};
 use crate::silhouette::{Chirality, match_offsets};
 
-/// Settings of the pixel detector. Defaults suit the `explorllm` camera
-/// preset (224 × 224 px at 2.679 mm/px).
+/// Settings of the pixel detector. Defaults suit the `explorllm-sim`
+/// renderer of the `explorllm` preset (224 × 224 px at 2.679 mm/px, letters
+/// at 0.003 m per mesh unit, bowls 11.5 cm across).
 #[derive(Debug, Clone, PartialEq)]
 pub struct DetectorConfig {
     /// Components smaller than this are noise (px).
@@ -52,7 +53,9 @@ impl Default for DetectorConfig {
             min_area_px: 12,
             bowl_min_area_px: 600,
             letter_px_per_unit: None,
-            chirality: Chirality::Both,
+            // The simulator's camera maps world y to rows top-down, which
+            // mirrors the meshes' x-y plane.
+            chirality: Chirality::Mirrored,
             angle_step_deg: 6.0,
             min_letter_iou: 0.45,
             max_height_step: f32::INFINITY,
