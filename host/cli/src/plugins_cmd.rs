@@ -1,9 +1,9 @@
 //! `explorllm plugins check|list` and `explorllm bench plugin`.
 
 use anyhow::{Context, Result};
-use explorllm_api::{Algorithm, Detector, ExplorationPolicy, PluginError, PluginInfo, SimBackend};
-use explorllm_runtime::conformance::{self, CallReport};
-use explorllm_runtime::{PluginHost, SandboxLimits, WasmPlugin, plugins_build};
+use explorllm_api::ExplorationPolicy;
+use explorllm_runtime::conformance::{self, info_of};
+use explorllm_runtime::{PluginHost, SandboxLimits, plugins_build};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -53,80 +53,20 @@ pub fn run(cmd: PluginsCommand) -> Result<ExitCode> {
     }
 }
 
-#[derive(serde::Serialize)]
-struct CheckOutput {
-    file: String,
-    ok: bool,
-    kind: Option<String>,
-    wit_version: Option<String>,
-    plugin: Option<PluginInfo>,
-    imports: Vec<String>,
-    calls: Vec<CallReport>,
-    limit: Option<String>,
-    reason: Option<String>,
-}
-
-fn smoke(plugin: &mut WasmPlugin) -> Result<Vec<CallReport>, PluginError> {
-    match plugin {
-        WasmPlugin::Sim(p) => conformance::check_sim(p),
-        WasmPlugin::Detector(p) => conformance::check_detector_sample(p),
-        WasmPlugin::Policy(p) => conformance::check_policy_sample(p),
-        WasmPlugin::Algorithm(p) => conformance::check_algorithm(p),
-    }
-}
-
-fn info_of(plugin: &WasmPlugin) -> PluginInfo {
-    match plugin {
-        WasmPlugin::Sim(p) => p.info(),
-        WasmPlugin::Detector(p) => p.info(),
-        WasmPlugin::Policy(p) => p.info(),
-        WasmPlugin::Algorithm(p) => p.info(),
-    }
-}
-
 fn check(file: &Path, json: bool) -> Result<ExitCode> {
     let host = PluginHost::new(SandboxLimits::default())?;
-    let mut out = CheckOutput {
-        file: file.display().to_string(),
-        ok: false,
-        kind: None,
-        wit_version: None,
-        plugin: None,
-        imports: Vec::new(),
-        calls: Vec::new(),
-        limit: None,
-        reason: None,
-    };
-    let outcome = (|| -> Result<(), PluginError> {
-        let loaded = host.load(file)?;
-        out.kind = Some(loaded.report.kind.to_string());
-        out.wit_version = Some(loaded.report.wit_version.clone());
-        out.imports = loaded.report.imports.clone();
-        let mut plugin = loaded.into_plugin()?;
-        out.plugin = Some(info_of(&plugin));
-        out.calls = smoke(&mut plugin)?;
-        Ok(())
-    })();
-    if let Err(e) = &outcome {
-        out.limit = Some(e.limit().map_or("error", |l| l.as_str()).to_string());
-        out.reason = Some(e.to_string());
-    }
-    out.ok = outcome.is_ok();
+    let out = conformance::check_component(&host, file);
     if json {
         println!("{}", serde_json::to_string(&out)?);
     } else {
         println!("file:     {}", out.file);
-        if let Some(kind) = &out.kind {
-            println!("kind:     {kind}");
-        }
-        if let Some(v) = &out.wit_version {
-            println!("wit:      explorllm:plugin@{v}");
+        if let Some(r) = &out.report {
+            println!("kind:     {}", r.kind);
+            println!("wit:      explorllm:plugin@{}", r.wit_version);
+            println!("imports:  {}", r.imports.join(", "));
         }
         if let Some(p) = &out.plugin {
             println!("plugin:   {} {} — {}", p.name, p.version, p.description);
-        }
-        if !out.imports.is_empty() {
-            println!("imports:  {}", out.imports.join(", "));
         }
         for c in &out.calls {
             println!("  {:<11} {}", c.export, c.summary);
@@ -134,9 +74,8 @@ fn check(file: &Path, json: bool) -> Result<ExitCode> {
         match &out.reason {
             None => println!("verdict:  ok"),
             Some(reason) => println!(
-                "verdict:  refused [{}]: {}",
-                out.limit.as_deref().unwrap_or("error"),
-                reason.replace('\n', " ")
+                "verdict:  refused [{}]: {reason}",
+                out.limit.as_deref().unwrap_or("error")
             ),
         }
     }

@@ -6,8 +6,9 @@
 //! them as its smoke test, and the conformance tests run a native
 //! implementation and its Wasm build through them and compare the results.
 
-use crate::validate;
+use crate::{ComponentReport, PluginHost, WasmPlugin, validate};
 use explorllm_api::*;
+use std::path::Path;
 
 /// One export's call and what it gave.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -322,4 +323,78 @@ pub fn check_algorithm(alg: &mut dyn Algorithm) -> Result<Vec<CallReport>, Plugi
         Err(e) => return Err(e),
     }
     Ok(out)
+}
+
+/// What checking one component file found: `explorllm plugins check`.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct CheckOutcome {
+    /// The file checked.
+    pub file: String,
+    /// True when the component loaded and every smoke call passed.
+    pub ok: bool,
+    /// World, version, imports and exports, once the component was read.
+    pub report: Option<ComponentReport>,
+    /// What the plugin says about itself, once instantiated.
+    pub plugin: Option<PluginInfo>,
+    /// The smoke calls that passed, in order.
+    pub calls: Vec<CallReport>,
+    /// The limit that refused or stopped it (`error` for other failures).
+    pub limit: Option<String>,
+    /// Why it was refused, in one line.
+    pub reason: Option<String>,
+    /// The error itself, for callers that match on it.
+    #[serde(skip)]
+    pub error: Option<PluginError>,
+}
+
+/// Runs the kind's conformance check on an opened Wasm plugin.
+pub fn smoke(plugin: &mut WasmPlugin) -> Result<Vec<CallReport>, PluginError> {
+    match plugin {
+        WasmPlugin::Sim(p) => check_sim(p),
+        WasmPlugin::Detector(p) => check_detector_sample(p),
+        WasmPlugin::Policy(p) => check_policy_sample(p),
+        WasmPlugin::Algorithm(p) => check_algorithm(p),
+    }
+}
+
+/// The plugin's self-description.
+pub fn info_of(plugin: &WasmPlugin) -> PluginInfo {
+    match plugin {
+        WasmPlugin::Sim(p) => p.info(),
+        WasmPlugin::Detector(p) => p.info(),
+        WasmPlugin::Policy(p) => p.info(),
+        WasmPlugin::Algorithm(p) => p.info(),
+    }
+}
+
+/// Loads `path` (world, version and import checks), instantiates it and
+/// makes one smoke call of each export ([`smoke`]) under `host`'s limits.
+pub fn check_component(host: &PluginHost, path: &Path) -> CheckOutcome {
+    let mut out = CheckOutcome {
+        file: path.display().to_string(),
+        ok: false,
+        report: None,
+        plugin: None,
+        calls: Vec::new(),
+        limit: None,
+        reason: None,
+        error: None,
+    };
+    let result = (|| -> Result<(), PluginError> {
+        let loaded = host.load(path)?;
+        out.report = Some(loaded.report.clone());
+        let mut plugin = loaded.into_plugin()?;
+        out.plugin = Some(info_of(&plugin));
+        out.calls = smoke(&mut plugin)?;
+        Ok(())
+    })();
+    match result {
+        Ok(()) => out.ok = true,
+        Err(e) => {
+            out.limit = Some(e.limit().map_or("error", |l| l.as_str()).to_string());
+            out.reason = Some(e.to_string().replace('\n', " "));
+            out.error = Some(e);
+        }
+    }
+    out
 }

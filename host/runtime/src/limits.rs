@@ -20,8 +20,8 @@ use serde::{Deserialize, Serialize};
 pub struct SandboxLimits {
     /// Fuel (wasmtime's deterministic instruction budget, about one unit per
     /// Wasm instruction) for one call, instantiation included. Default
-    /// 2·10⁹: roughly a second of guest work on this machine, far above
-    /// the few thousand units an exploration call needs.
+    /// 2·10⁹: measured at about 0.4 s of guest work on this machine (a
+    /// spinning guest), far above the ~10⁴–10⁵ units an exploration call needs.
     pub fuel_per_call: u64,
     /// Wall-clock deadline of one call, milliseconds: the backstop for
     /// anything fuel does not count (slow host calls). Default 5000.
