@@ -7,23 +7,9 @@
 //! Writes `OUT_DIR/{explorllm,ravens}-{no,ao}.png` (colour) and `-depth.png`.
 
 use explorllm_api::{InitMode, Split, TaskConfig, TaskKind};
+use explorllm_sim::png_io;
 use explorllm_sim::{Preset, RapierTabletop, SimSettings};
-use std::io::BufWriter;
-
-fn write_png(
-    path: &str,
-    w: u32,
-    h: u32,
-    colour: png::ColorType,
-    data: &[u8],
-) -> anyhow::Result<()> {
-    let f = BufWriter::new(std::fs::File::create(path)?);
-    let mut enc = png::Encoder::new(f, w, h);
-    enc.set_color(colour);
-    enc.set_depth(png::BitDepth::Eight);
-    enc.write_header()?.write_image_data(data)?;
-    Ok(())
-}
+use std::path::Path;
 
 fn main() -> anyhow::Result<()> {
     let mut args = std::env::args().skip(1);
@@ -45,25 +31,8 @@ fn main() -> anyhow::Result<()> {
             let obs = sim.reset_episode(seed, &task)?;
             let img = &obs.image;
             let base = format!("{out}/{pname}-{iname}");
-            write_png(
-                &format!("{base}.png"),
-                img.width,
-                img.height,
-                png::ColorType::Rgb,
-                &img.rgb,
-            )?;
-            let d: Vec<u8> = img
-                .depth
-                .iter()
-                .map(|z| (z / 0.05 * 255.0).clamp(0.0, 255.0) as u8)
-                .collect();
-            write_png(
-                &format!("{base}-depth.png"),
-                img.width,
-                img.height,
-                png::ColorType::Grayscale,
-                &d,
-            )?;
+            png_io::write_rgb(Path::new(&format!("{base}.png")), img)?;
+            png_io::write_depth(Path::new(&format!("{base}-depth.png")), img)?;
             for o in &obs.objects {
                 println!(
                     "{pname} {iname}: {} at {:?} px, z {:.3}",

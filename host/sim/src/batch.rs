@@ -83,6 +83,20 @@ impl TabletopBatch {
         })
     }
 
+    /// Resets environment `i` alone (on the calling thread).
+    pub fn reset_one(
+        &mut self,
+        i: usize,
+        seed: u64,
+        task: &TaskConfig,
+    ) -> Result<SimObservation, SimError> {
+        let n = self.envs.len();
+        self.envs
+            .get_mut(i)
+            .ok_or_else(|| SimError::Task(format!("environment {i} of {n} does not exist")))?
+            .reset_episode(seed, task)
+    }
+
     /// Steps environment `i` with `actions[i]`, all in parallel.
     pub fn step_all(&mut self, actions: &[SimAction]) -> Vec<Result<StepResult, SimError>> {
         if actions.len() != self.envs.len() {

@@ -28,6 +28,9 @@ pub enum SimError {
     /// A shipped asset is malformed (a bug in the build, not in the caller).
     #[error("simulator asset is malformed: {0}")]
     Asset(String),
+    /// Writing an output file failed.
+    #[error("{0}")]
+    Io(String),
     /// Reset could not place the objects without overlap.
     #[error("could not place the objects: {0}")]
     Placement(String),

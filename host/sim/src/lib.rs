@@ -14,10 +14,12 @@
 //! those of `explorllm_api` (see [`config::Camera`] for the pixel mapping).
 
 pub mod batch;
+pub mod bench;
 pub mod catalog;
 pub mod config;
 pub mod error;
 pub mod mesh;
+pub mod png_io;
 pub mod render;
 pub mod shapes;
 pub mod tabletop;

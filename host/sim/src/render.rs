@@ -17,7 +17,11 @@ use rapier3d::math::{Pose, Vector};
 const AMBIENT: f32 = 0.55;
 /// Direction towards the light, roughly from above and in front, so that
 /// the slopes of a bowl's hollow shade differently and its rim shows.
-const LIGHT: [f32; 3] = [-0.3, 0.4, 1.0];
+const LIGHT: [f32; 3] = [-0.5, 0.6, 1.0];
+
+/// Darkening of an object's lowest surfaces relative to its top (0 = none):
+/// a cheap stand-in for the shadow inside a bowl, so its hollow shows.
+const CAVITY: f32 = 0.3;
 
 /// A frame being drawn: colour, height and object id per pixel.
 #[derive(Debug, Clone)]
@@ -64,6 +68,7 @@ impl Frame {
 
     /// Draws one object at `pose` in colour `rgb` with mask id `id`.
     pub fn draw(&mut self, model: &ObjectModel, pose: &Pose, rgb: [u8; 3], id: u8) {
+        let height = (2.0 * model.half_extents.z).max(1e-6);
         for part in &model.parts {
             let world: Vec<Vector> = part
                 .vertices
@@ -81,7 +86,14 @@ impl Frame {
                 if len <= 0.0 || n.z <= 1e-4 * len {
                     continue;
                 }
-                let colour = tint(rgb, shade(n / len));
+                // Cavity shading: surfaces low in the object's own frame (a
+                // bowl's floor) get less of the light than its top.
+                let zl = (part.vertices[t[0] as usize].z
+                    + part.vertices[t[1] as usize].z
+                    + part.vertices[t[2] as usize].z)
+                    / 3.0;
+                let cavity = 1.0 - CAVITY * (1.0 - ((zl - model.z_min) / height).clamp(0.0, 1.0));
+                let colour = tint(rgb, shade(n / len) * cavity);
                 self.triangle(a, b, c, colour, id);
             }
         }

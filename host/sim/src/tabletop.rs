@@ -334,9 +334,10 @@ impl RapierTabletop {
                 let clear_of_letters = placed
                     .iter()
                     .all(|(q, rq)| dist(p, *q) >= rl + rq + SPAWN_MARGIN);
-                let clear_of_bowls = on_bowl
-                    || task.init == InitMode::AllowOverlap
-                    || bowls.iter().all(|q| dist(p, *q) >= rl + rb + SPAWN_MARGIN);
+                // A letter on the table must not start inside a (fixed) bowl;
+                // one over a bowl starts above every rim and falls.
+                let clear_of_bowls =
+                    on_bowl || bowls.iter().all(|q| dist(p, *q) >= rl + rb + SPAWN_MARGIN);
                 if !(inside && clear_of_letters && clear_of_bowls) {
                     ok = false;
                     break;
