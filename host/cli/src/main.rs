@@ -5,6 +5,7 @@
 //! module.
 
 mod plugins_cmd;
+mod policies_cmd;
 mod sac_cmd;
 mod sim_cmd;
 
@@ -26,6 +27,9 @@ enum Command {
     Plugins(plugins_cmd::PluginsCommand),
     /// Render a scene of the tabletop simulator to PNG.
     Render(sim_cmd::RenderArgs),
+    /// Generate, build, evaluate and select LLM-written exploration policies.
+    #[command(subcommand)]
+    Policies(policies_cmd::PoliciesCommand),
     /// Benchmarks; each prints one JSON line last.
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -45,6 +49,7 @@ fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Plugins(cmd) => plugins_cmd::run(cmd),
+        Command::Policies(cmd) => policies_cmd::run(cmd),
         Command::Render(args) => sim_cmd::render(args),
         Command::Bench(BenchCommand::Env(args)) => sim_cmd::bench_env(args),
         Command::Bench(BenchCommand::Sac(args)) => sac_cmd::bench_sac(args),

@@ -129,15 +129,14 @@ impl Selection {
             "{:<4} {:<13} {:>7} {:>8} {:>8} {:>8} {:>6} {:>7}  {}\n",
             "cand",
             "build",
-            "repairs",
+            "rounds",
             "success",
             "low-err",
             "high-err",
             "faults",
-            "repairs",
+            "map-fix",
             "note"
         );
-        out = out.replacen("repairs", "fixes", 1);
         for r in &self.rows {
             let c = &r.candidate;
             let mark = if self.selected == Some(c.seed) {

@@ -257,13 +257,11 @@ fn hostile_code_is_refused_or_contained_and_the_pipeline_goes_on() {
     assert_eq!(good.high_level(&state()).unwrap(), action);
     let map = good.low_level(&state(), action, &crop()).unwrap();
     assert_eq!((map.width, map.height, map.values.len()), (28, 28, 784));
-    let (i, _) = map
-        .values
-        .iter()
-        .enumerate()
-        .max_by(|a, b| a.1.total_cmp(b.1))
-        .unwrap();
-    assert_eq!((i % 28, i / 28), (13, 13));
+    // The Gaussian peaks on the four pixels around the crop's centre.
+    let max = map.values.iter().copied().fold(f32::MIN, f32::max);
+    assert_eq!(map.values[13 * 28 + 13], max);
+    assert_eq!(map.values[14 * 28 + 14], max);
+    assert!(map.values[0] < 0.01 * max);
 }
 
 #[test]
