@@ -150,39 +150,73 @@ impl Frame {
     /// The visible footprint of object id `id`: centroid and box in pixels,
     /// or `None` when no pixel shows it.
     pub fn footprint(&self, id: u8) -> Option<(Point, BBox)> {
+        self.footprints(id as usize).pop().flatten()
+    }
+
+    /// The visible footprints of ids `1..=n` in one pass over the mask:
+    /// element `k` is id `k + 1`'s centroid and box, `None` when hidden.
+    pub fn footprints(&self, n: usize) -> Vec<Option<(Point, BBox)>> {
+        #[derive(Clone, Copy)]
+        struct Acc {
+            n: u64,
+            sx: u64,
+            sy: u64,
+            c0: usize,
+            c1: usize,
+            r0: usize,
+            r1: usize,
+        }
+        let mut acc = vec![
+            Acc {
+                n: 0,
+                sx: 0,
+                sy: 0,
+                c0: usize::MAX,
+                c1: 0,
+                r0: usize::MAX,
+                r1: 0
+            };
+            n + 1
+        ];
         let w = self.camera.width as usize;
-        let (mut n, mut sx, mut sy) = (0u64, 0f64, 0f64);
-        let (mut c0, mut c1, mut r0, mut r1) = (usize::MAX, 0usize, usize::MAX, 0usize);
-        for (i, &m) in self.mask.iter().enumerate() {
-            if m == id {
-                let (r, c) = (i / w, i % w);
-                n += 1;
-                sx += c as f64 + 0.5;
-                sy += r as f64 + 0.5;
-                c0 = c0.min(c);
-                c1 = c1.max(c);
-                r0 = r0.min(r);
-                r1 = r1.max(r);
+        for (r, row) in self.mask.chunks_exact(w).enumerate() {
+            for (c, &m) in row.iter().enumerate() {
+                let m = m as usize;
+                if m == 0 || m > n {
+                    continue;
+                }
+                let a = &mut acc[m];
+                a.n += 1;
+                a.sx += c as u64;
+                a.sy += r as u64;
+                a.c0 = a.c0.min(c);
+                a.c1 = a.c1.max(c);
+                a.r0 = a.r0.min(r);
+                a.r1 = a.r1.max(r);
             }
         }
-        (n > 0).then(|| {
-            (
-                Point {
-                    x: (sx / n as f64) as f32,
-                    y: (sy / n as f64) as f32,
-                },
-                BBox {
-                    min: Point {
-                        x: c0 as f32,
-                        y: r0 as f32,
-                    },
-                    max: Point {
-                        x: (c1 + 1) as f32,
-                        y: (r1 + 1) as f32,
-                    },
-                },
-            )
-        })
+        acc[1..]
+            .iter()
+            .map(|a| {
+                (a.n > 0).then(|| {
+                    let centre = Point {
+                        x: (a.sx as f64 / a.n as f64 + 0.5) as f32,
+                        y: (a.sy as f64 / a.n as f64 + 0.5) as f32,
+                    };
+                    let bbox = BBox {
+                        min: Point {
+                            x: a.c0 as f32,
+                            y: a.r0 as f32,
+                        },
+                        max: Point {
+                            x: (a.c1 + 1) as f32,
+                            y: (a.r1 + 1) as f32,
+                        },
+                    };
+                    (centre, bbox)
+                })
+            })
+            .collect()
     }
 
     /// Moves the frame into the API's image type.

@@ -390,9 +390,10 @@ impl RapierTabletop {
         }
         let mut objects = Vec::with_capacity(ep.objects.len());
         let mut centres = Vec::with_capacity(ep.objects.len());
+        let footprints = frame.footprints(ep.objects.len());
         for (i, o) in ep.objects.iter().enumerate() {
             let t = ep.world.bodies[o.body].translation();
-            let (centre, bbox) = frame.footprint((i + 1) as u8).unwrap_or_else(|| {
+            let (centre, bbox) = footprints[i].unwrap_or_else(|| {
                 let (u, v) = self.camera.to_pixel(t.x, t.y);
                 let p = Point { x: u, y: v };
                 (p, explorllm_api::BBox { min: p, max: p })

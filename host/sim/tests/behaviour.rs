@@ -351,3 +351,107 @@ fn a_batch_matches_single_environments() {
         assert_eq!(single.step(&actions[k]).unwrap(), stepped[k]);
     }
 }
+
+#[test]
+fn the_long_task_succeeds_when_every_letter_is_in_its_bowl() {
+    let mut sim = RapierTabletop::new().unwrap();
+    let mut obs = sim
+        .reset(2, &task(TaskKind::LongHorizon, InitMode::NoOverlap))
+        .unwrap();
+    assert_eq!(
+        obs.instruction,
+        "Put all letters in the bowl of the corresponding color"
+    );
+    assert_eq!(obs.goal.pick, None);
+    for l in 0..3 {
+        let at = pickable_point(&sim, &obs, l);
+        let r = sim.step(&pick(at)).unwrap();
+        assert!(r.info.attached);
+        assert_eq!(r.info.error, StepError::None);
+        // −0.1 for each letter not yet home (the held one included).
+        assert!(
+            (r.reward - -0.1 * (3 - l) as f32).abs() < 1e-6,
+            "reward {}",
+            r.reward
+        );
+        let b = (3..6)
+            .find(|b| r.observation.objects[*b].color == obs.objects[l].color)
+            .unwrap();
+        let (c, bowl) = (obs.objects[l].centre, r.observation.objects[b].centre);
+        let r = sim
+            .step(&place(Point {
+                x: bowl.x + at.x - c.x,
+                y: bowl.y + at.y - c.y,
+            }))
+            .unwrap();
+        assert_eq!(r.info.error, StepError::None, "letter {l}");
+        assert_eq!(r.info.success, l == 2);
+        assert_eq!(r.terminated, l == 2);
+        obs = r.observation;
+    }
+}
+
+#[test]
+fn unseen_splits_use_the_held_out_letters_and_colours() {
+    let mut sim = RapierTabletop::new().unwrap();
+    let mut t = sh();
+    t.colors = Split::Unseen;
+    t.letters = Split::Unseen;
+    for seed in 0..4 {
+        let obs = sim.reset(seed, &t).unwrap();
+        for (i, o) in obs.objects.iter().enumerate() {
+            assert!(
+                ["cyan", "orange", "pink"].contains(&o.color.as_str()),
+                "{}",
+                o.label
+            );
+            if o.kind == ObjectKind::Letter {
+                assert!(!["O", "R", "V"].contains(&o.name.as_str()), "{}", o.label);
+                assert_eq!(o.label, format!("{} letter {}", o.color, o.name));
+                // Every unseen letter can be picked somewhere.
+                pickable_point(&sim, &obs, i);
+            } else {
+                assert_eq!(o.label, format!("{} bowl", o.color));
+            }
+        }
+        let l = &obs.objects[obs.goal.pick.unwrap() as usize];
+        let b = &obs.objects[obs.goal.place.unwrap() as usize];
+        assert_eq!(
+            obs.instruction,
+            format!(
+                "Pick the letter {} and place it in the {} bowl",
+                l.name, b.color
+            )
+        );
+    }
+}
+
+#[test]
+fn camera_noise_changes_pixels_but_not_the_scene() {
+    let mut clean = RapierTabletop::new().unwrap();
+    let mut noisy = RapierTabletop::new().unwrap();
+    noisy
+        .configure("depth_noise_m = 0.002\ncolour_jitter = 0.1\ncolour_noise = 3.0")
+        .unwrap();
+    let a = clean.reset(4, &sh()).unwrap();
+    let b = noisy.reset(4, &sh()).unwrap();
+    assert_eq!(a.mask, b.mask);
+    assert_eq!(a.objects, b.objects);
+    assert_ne!(a.image.rgb, b.image.rgb);
+    let err: f32 = a
+        .image
+        .depth
+        .iter()
+        .zip(&b.image.depth)
+        .map(|(x, y)| (x - y).powi(2))
+        .sum::<f32>()
+        / a.image.depth.len() as f32;
+    assert!(
+        (err.sqrt() - 0.002).abs() < 0.0003,
+        "depth noise rms {}",
+        err.sqrt()
+    );
+    // Noise is seeded too: the same seed gives the same noisy frame.
+    let c = noisy.reset(4, &sh()).unwrap();
+    assert_eq!(b.image, c.image);
+}
