@@ -8,12 +8,14 @@ use wasmtime::component::Component;
 
 /// WASI interfaces a plugin may import, all at version 0.2.x. These are the
 /// ones Rust's `std` for `wasm32-wasip2` links in (measured: a wit-bindgen
-/// cdylib imports exactly these). They are backed by an empty context: no
+/// cdylib imports the `cli` and `io` ones; one that uses a `HashMap` adds
+/// `wasi:random/insecure-seed`). They are backed by an empty context: no
 /// environment, no arguments, stdin closed, stdout discarded, stderr
-/// captured into a small buffer, `exit` ends the call as a trap. Clocks,
-/// random, filesystem, sockets and HTTP are not on the list: a component
-/// importing them is refused before instantiation.
-pub const ALLOWED_WASI: [&str; 13] = [
+/// captured into a small buffer, `exit` ends the call as a trap, and the
+/// random interfaces return a fixed deterministic stream. Clocks,
+/// filesystem, sockets and HTTP are not on the list: a component importing
+/// them is refused before instantiation.
+pub const ALLOWED_WASI: [&str; 16] = [
     "wasi:cli/environment",
     "wasi:cli/exit",
     "wasi:cli/stdin",
@@ -27,6 +29,9 @@ pub const ALLOWED_WASI: [&str; 13] = [
     "wasi:io/error",
     "wasi:io/poll",
     "wasi:io/streams",
+    "wasi:random/random",
+    "wasi:random/insecure",
+    "wasi:random/insecure-seed",
 ];
 
 /// The only WASI version line accepted (any patch release).
@@ -118,8 +123,9 @@ pub fn inspect(engine: &Engine, component: &Component) -> Result<ComponentReport
             limit: Limit::Import,
             detail: format!(
                 "the component imports {}, which plugins may not use (allowed: \
-                 {WIT_PACKAGE}/types@{WIT_VERSION} and the stdio/exit/environment interfaces of \
-                 WASI 0.2, all backed by nothing); remove the code that needs them",
+                 {WIT_PACKAGE}/types@{WIT_VERSION} and WASI 0.2's stdio, exit, environment and \
+                 random interfaces, backed by nothing or by fixed values); remove the code \
+                 that needs them",
                 refused
                     .iter()
                     .map(|n| format!("`{n}`"))

@@ -6,6 +6,39 @@ use wasmtime::component::ResourceTable;
 use wasmtime_wasi::p2::pipe::MemoryOutputPipe;
 use wasmtime_wasi::{WasiCtx, WasiCtxView, WasiView};
 
+/// Seed of the random streams a guest sees (`wasi:random/*`): fixed, so a
+/// plugin that uses randomness (`HashMap`'s hasher keys, say) stays
+/// deterministic and learns nothing about the host. Any constant would do.
+const RANDOM_SEED: u64 = 0x6578_706c_6f72_6c6c; // "explorll"
+
+/// SplitMix64 (Steele, Lea and Flood, OOPSLA 2014): the deterministic
+/// generator behind `wasi:random/*`. Not cryptographic, on purpose.
+struct SplitMix64(u64);
+
+impl rand_core::TryRng for SplitMix64 {
+    type Error = std::convert::Infallible;
+
+    fn try_next_u32(&mut self) -> Result<u32, Self::Error> {
+        Ok((self.try_next_u64()? >> 32) as u32)
+    }
+
+    fn try_next_u64(&mut self) -> Result<u64, Self::Error> {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        Ok(z ^ (z >> 31))
+    }
+
+    fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Self::Error> {
+        for chunk in dst.chunks_mut(8) {
+            let word = self.try_next_u64()?.to_le_bytes();
+            chunk.copy_from_slice(&word[..chunk.len()]);
+        }
+        Ok(())
+    }
+}
+
 /// What one store holds: the WASI context (which grants nothing), the
 /// guest's captured stderr, and the memory/table caps with a note of
 /// whether one was hit (so a trap after a refused growth reads as
@@ -25,9 +58,13 @@ impl HostState {
     pub(crate) fn new(limits: &SandboxLimits) -> Self {
         let stderr = MemoryOutputPipe::new(limits.stderr_capture_bytes);
         // No environment, arguments, preopens or network; stdin closed and
-        // stdout discarded (the builder's defaults), stderr captured.
+        // stdout discarded (the builder's defaults), stderr captured. Random
+        // numbers are a fixed stream: every fresh instance sees the same ones.
         let wasi = WasiCtx::builder()
             .stderr(stderr.clone())
+            .secure_random(SplitMix64(RANDOM_SEED))
+            .insecure_random(SplitMix64(RANDOM_SEED ^ 1))
+            .insecure_random_seed(u128::from(RANDOM_SEED) << 64 | u128::from(RANDOM_SEED))
             .allow_tcp(false)
             .allow_udp(false)
             .allow_ip_name_lookup(false)
@@ -56,6 +93,11 @@ impl HostState {
 }
 
 impl HostState {
+    /// The deterministic random context.
+    pub(crate) fn random(&mut self) -> &mut wasmtime_wasi::random::WasiRandomCtx {
+        self.wasi.random()
+    }
+
     /// The resource table (streams, errors, pollables).
     pub(crate) fn table(&mut self) -> &mut ResourceTable {
         &mut self.table

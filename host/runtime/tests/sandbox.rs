@@ -183,3 +183,34 @@ fn fuel_is_deterministic_per_call() {
     assert!(first > 0);
     assert_eq!(p.last_fuel_used(), first);
 }
+
+#[test]
+fn randomness_is_granted_but_fixed_so_plugins_stay_deterministic() {
+    // The fixture picks the object that comes first in a HashMap, whose
+    // order follows the random seed: over five different states, two fresh
+    // instances agree only if they saw the same seed (by chance: ~6^-5).
+    let states: Vec<_> = (0..5)
+        .map(|k| {
+            let mut s = sample_policy_state();
+            s.objects.rotate_left(k);
+            s
+        })
+        .collect();
+    let choices = |host: &PluginHost| {
+        let loaded = host.load(&wasm("fixture-std-hashmap")).expect("allowed");
+        let imports = &loaded.report.imports;
+        assert!(
+            imports
+                .iter()
+                .any(|i| i.starts_with("wasi:random/insecure-seed"))
+        );
+        let mut p = loaded.into_plugin().unwrap().into_policy().unwrap();
+        states
+            .iter()
+            .map(|s| p.high_level(s).unwrap().object)
+            .collect::<Vec<_>>()
+    };
+    let a = choices(&PluginHost::new(quick()).unwrap());
+    let b = choices(&PluginHost::new(quick()).unwrap());
+    assert_eq!(a, b, "two fresh instances see the same random seed");
+}
