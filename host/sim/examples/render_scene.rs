@@ -1,7 +1,7 @@
 //! Renders one scene of each preset to PNG, to look at.
 //!
 //! ```text
-//! cargo run -p explorllm-sim --example render_scene -- OUT_DIR [SEED]
+//! cargo run -p explorllm-sim --example render_scene -- OUT_DIR [SEED] [seen|unseen]
 //! ```
 //!
 //! Writes `OUT_DIR/{explorllm,ravens}-{no,ao}.png` (colour) and `-depth.png`.
@@ -15,6 +15,10 @@ fn main() -> anyhow::Result<()> {
     let mut args = std::env::args().skip(1);
     let out = args.next().unwrap_or_else(|| ".".into());
     let seed: u64 = args.next().map(|s| s.parse()).transpose()?.unwrap_or(0);
+    let split = match args.next().as_deref() {
+        Some("unseen") => Split::Unseen,
+        _ => Split::Seen,
+    };
     for (preset, pname) in [(Preset::Explorllm, "explorllm"), (Preset::Ravens, "ravens")] {
         for (init, iname) in [(InitMode::NoOverlap, "no"), (InitMode::AllowOverlap, "ao")] {
             let mut sim = RapierTabletop::with_settings(SimSettings {
@@ -24,8 +28,8 @@ fn main() -> anyhow::Result<()> {
             let task = TaskConfig {
                 task: TaskKind::LongHorizon,
                 init,
-                colors: Split::Seen,
-                letters: Split::Seen,
+                colors: split,
+                letters: split,
                 max_steps: 10,
             };
             let obs = sim.reset_episode(seed, &task)?;
