@@ -1,6 +1,8 @@
 // Short-horizon task: "Pick the {letter} and place it in the {color} bowl".
 pub fn high_level(state: &State) -> Result<Action, String> {
-    let letter = state.goal_letter().ok_or("the goal letter was not detected")?;
+    let letter = state
+        .goal_letter()
+        .ok_or("the goal letter was not detected")?;
     let bowl = state.goal_bowl().ok_or("the goal bowl was not detected")?;
     if state.is_held(letter) {
         // Holding the right letter: put it in the bowl.

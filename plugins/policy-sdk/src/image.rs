@@ -248,7 +248,11 @@ impl Map {
     /// Divided by its sum, so it sums to 1 (unchanged when the sum is not positive).
     pub fn to_probabilities(&self) -> Map {
         let s = self.sum();
-        if s > 0.0 { self.scale(1.0 / s) } else { self.clone() }
+        if s > 0.0 {
+            self.scale(1.0 / s)
+        } else {
+            self.clone()
+        }
     }
     /// Gaussian blur with deviation `sigma` pixels (separable, edges clamped).
     pub fn blur(&self, sigma: f32) -> Map {
@@ -434,7 +438,11 @@ impl Mask {
             return Map::filled(w, h, (w + h) as f32);
         }
         let inf = 1e12f32;
-        let mut f: Vec<f32> = self.values.iter().map(|&v| if v { 0.0 } else { inf }).collect();
+        let mut f: Vec<f32> = self
+            .values
+            .iter()
+            .map(|&v| if v { 0.0 } else { inf })
+            .collect();
         let mut col = vec![0.0; h];
         for x in 0..w {
             for y in 0..h {
@@ -591,7 +599,8 @@ fn edt_1d(f: &[f32]) -> Vec<f32> {
     for q in 1..n {
         loop {
             let p = v[k];
-            let s = ((f[q] + (q * q) as f32) - (f[p] + (p * p) as f32)) / (2.0 * (q as f32 - p as f32));
+            let s =
+                ((f[q] + (q * q) as f32) - (f[p] + (p * p) as f32)) / (2.0 * (q as f32 - p as f32));
             if s <= z[k] && k > 0 {
                 k -= 1;
                 continue;

@@ -35,6 +35,6 @@ pub use state::{Action, BBox, Kind, LastAction, Object, Point, Primitive, State,
 pub mod prelude {
     pub use crate::image::{Crop, Map, Mask};
     pub use crate::state::{
-        Action, BBox, Kind, LastAction, Object, Point, Primitive, State, Task, place, pick,
+        Action, BBox, Kind, LastAction, Object, Point, Primitive, State, Task, pick, place,
     };
 }

@@ -257,7 +257,11 @@ impl State {
         self.bowls().find(|b| self.is_in_bowl(letter, b))
     }
     /// The nearest detected object to `of` satisfying `keep`.
-    pub fn nearest<'a>(&'a self, of: &Object, keep: impl Fn(&Object) -> bool) -> Option<&'a Object> {
+    pub fn nearest<'a>(
+        &'a self,
+        of: &Object,
+        keep: impl Fn(&Object) -> bool,
+    ) -> Option<&'a Object> {
         self.objects()
             .filter(|o| o.index != of.index && keep(o))
             .min_by(|a, b| a.distance_to(of).total_cmp(&b.distance_to(of)))
@@ -288,8 +292,14 @@ mod tests {
             color,
             centre: Point { x: c.0, y: c.1 },
             bbox: BBox {
-                min: Point { x: c.0 - half, y: c.1 - half },
-                max: Point { x: c.0 + half, y: c.1 + half },
+                min: Point {
+                    x: c.0 - half,
+                    y: c.1 - half,
+                },
+                max: Point {
+                    x: c.0 + half,
+                    y: c.1 + half,
+                },
             },
             present: true,
         }

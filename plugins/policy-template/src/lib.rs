@@ -108,7 +108,9 @@ impl api::ExplorationPolicy for GeneratedPolicy {
             .objects
             .get(action.object as usize)
             .cloned()
-            .ok_or_else(|| api::PluginError::InvalidInput(format!("no object {}", action.object)))?;
+            .ok_or_else(|| {
+                api::PluginError::InvalidInput(format!("no object {}", action.object))
+            })?;
         let c = sdk::Crop {
             width: crop.width as usize,
             height: crop.height as usize,
