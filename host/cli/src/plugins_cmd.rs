@@ -1,12 +1,10 @@
 //! `explorllm plugins check|list` and `explorllm bench plugin`.
 
 use anyhow::{Context, Result};
-use explorllm_api::ExplorationPolicy;
 use explorllm_runtime::conformance::{self, info_of};
 use explorllm_runtime::{PluginHost, SandboxLimits, plugins_build};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::Instant;
 
 /// Plugin subcommands.
 #[derive(clap::Subcommand, Debug)]
@@ -139,11 +137,6 @@ fn list(dir: Option<PathBuf>) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn median_us(mut samples: Vec<f64>) -> f64 {
-    samples.sort_by(f64::total_cmp);
-    samples[samples.len() / 2]
-}
-
 /// Times guarded calls into an exploration-policy component.
 pub fn bench_plugin(args: BenchPluginArgs) -> Result<ExitCode> {
     let file = match args.wasm {
@@ -153,56 +146,28 @@ pub fn bench_plugin(args: BenchPluginArgs) -> Result<ExitCode> {
             plugins_build::artifact("policy-scripted")
         }
     };
-    let host = PluginHost::new(SandboxLimits::default())?;
-    let mut policy = host.open(&file)?.into_policy()?;
-    let state = conformance::sample_policy_state();
-    let crop = conformance::sample_image(explorllm_api::CROP_SIZE as u32);
-    let iters = args.iters.max(10);
-    let action = policy.high_level(&state)?;
-    for _ in 0..iters / 10 {
-        policy.high_level(&state)?;
-        policy.low_level(&state, action, &crop)?;
-    }
-    let mut high = Vec::with_capacity(iters);
-    let mut low = Vec::with_capacity(iters);
-    for _ in 0..iters {
-        let t = Instant::now();
-        std::hint::black_box(policy.high_level(std::hint::black_box(&state))?);
-        high.push(t.elapsed().as_secs_f64() * 1e6);
-    }
-    let high_fuel = policy.last_fuel_used();
-    for _ in 0..iters {
-        let t = Instant::now();
-        std::hint::black_box(policy.low_level(&state, action, std::hint::black_box(&crop))?);
-        low.push(t.elapsed().as_secs_f64() * 1e6);
-    }
-    let low_fuel = policy.last_fuel_used();
-    let (h, l) = (median_us(high), median_us(low));
+    let b = explorllm_runtime::bench::bench_policy(&file, args.iters)?;
     if !args.json {
-        println!("plugin:      {}", file.display());
+        println!("plugin:      {}", b.plugin);
         println!(
-            "high-level:  median {h:.2} µs over {iters} calls ({} objects, {high_fuel} fuel)",
-            state.objects.len()
+            "high-level:  median {:.2} µs, p90 {:.2} µs over {} calls ({} objects, {} fuel); budget {} µs",
+            b.high_level_median_us,
+            b.high_level_p90_us,
+            b.iters,
+            b.objects,
+            b.high_level_fuel,
+            b.high_level_budget_us
         );
         println!(
-            "low-level:   median {l:.2} µs over {iters} calls ({0}x{0} map, {low_fuel} fuel)",
-            crop.width
+            "low-level:   median {:.2} µs, p90 {:.2} µs over {} calls ({side}x{side} map, {} fuel); budget {} µs",
+            b.low_level_median_us,
+            b.low_level_p90_us,
+            b.iters,
+            b.low_level_fuel,
+            b.low_level_budget_us,
+            side = b.crop,
         );
     }
-    let line = serde_json::json!({
-        "bench": "plugin",
-        "plugin": file.display().to_string(),
-        "iters": iters,
-        "objects": state.objects.len(),
-        "high_level_median_us": h,
-        "high_level_fuel": high_fuel,
-        "low_level_median_us": l,
-        "low_level_map": format!("{0}x{0}", crop.width),
-        "low_level_fuel": low_fuel,
-        "high_level_budget_us": 20.0,
-        "low_level_budget_us": 200.0,
-        "within_budget": h <= 20.0 && l <= 200.0,
-    });
-    println!("{line}");
+    println!("{}", serde_json::to_string(&b)?);
     Ok(ExitCode::SUCCESS)
 }
