@@ -128,7 +128,7 @@ impl SacConfig {
         if !(0.0..=1.0).contains(&self.gamma) {
             return Err(format!("gamma must be in [0, 1], got {}", self.gamma));
         }
-        if !(self.ent_coef_init > 0.0) {
+        if self.ent_coef_init.is_nan() || self.ent_coef_init <= 0.0 {
             return Err(format!(
                 "ent_coef_init must be positive, got {}",
                 self.ent_coef_init

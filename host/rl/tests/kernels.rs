@@ -12,6 +12,12 @@ use std::sync::Arc;
 fn random_case(n: usize, seed: u64) -> (Vec<u8>, Vec<f32>) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let crops: Vec<u8> = (0..n * CROP_LEN).map(|_| rng.random()).collect();
+    // Some saturated regions, as real crops have.
+    let crops: Vec<u8> = crops
+        .into_iter()
+        .enumerate()
+        .map(|(i, v)| if (i / 97) % 5 == 0 { 0 } else { v })
+        .collect();
     let mut p: Vec<f32> = (0..N_PARAMS).map(|_| rng.random_range(-0.3..0.3)).collect();
     for c in 0..C1 {
         p[OFF_G1 + c] = rng.random_range(0.5..1.5);
@@ -96,6 +102,18 @@ fn reference(params: &Tensor, crops: &[u8], n: usize, eval: Option<&BnStats>) ->
     Ok(max_pool2(&y2.relu()?)?.reshape((n, FEATURES))?)
 }
 
+/// The op reads crops in the stored phase-plane order.
+fn to_phase(hwc: &[u8]) -> Arc<Vec<u8>> {
+    let mut out = vec![0u8; hwc.len()];
+    for (s, d) in hwc
+        .chunks_exact(CROP_LEN)
+        .zip(out.chunks_exact_mut(CROP_LEN))
+    {
+        hwc_u8_to_phase_u8(s, d);
+    }
+    Arc::new(out)
+}
+
 fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
     a.iter()
         .zip(b)
@@ -113,7 +131,7 @@ fn train_forward_and_gradient_match_stock_candle_ops() -> Result<()> {
         .map(|_| rng.random_range(-1.0..1.0))
         .collect();
     let wt = Tensor::from_vec(weights, (n, FEATURES), dev)?;
-    let crops = Arc::new(crops);
+    let phase = to_phase(&crops);
 
     let pv = Var::from_vec(p.clone(), N_PARAMS, dev)?;
     let r = reference(pv.as_tensor(), &crops, n, None)?;
@@ -125,7 +143,7 @@ fn train_forward_and_gradient_match_stock_candle_ops() -> Result<()> {
 
     for path in [KernelPath::Scalar, KernelPath::Auto] {
         let kv = Var::from_vec(p.clone(), N_PARAMS, dev)?;
-        let (out, stats) = forward_train(kv.as_tensor(), crops.clone(), n, true, path)?;
+        let (out, stats) = forward_train(kv.as_tensor(), phase.clone(), n, true, path)?;
         let d = max_abs_diff(&out.flatten_all()?.to_vec1()?, &r.flatten_all()?.to_vec1()?);
         assert!(d < 1e-4, "{path:?}: forward differs from stock ops by {d}");
         assert_eq!(stats.n1, n * 144);
@@ -179,7 +197,7 @@ fn eval_forward_matches_stock_candle_ops() -> Result<()> {
         stats.var2[c] = 0.8 + 0.05 * c as f32;
     }
     let r = reference(&pt, &crops, n, Some(&stats))?;
-    let crops = Arc::new(crops);
+    let crops = to_phase(&crops);
     for path in [KernelPath::Scalar, KernelPath::Auto] {
         let out = forward_eval(&pt, crops.clone(), n, &stats, path)?;
         let d = max_abs_diff(&out.flatten_all()?.to_vec1()?, &r.flatten_all()?.to_vec1()?);

@@ -80,24 +80,24 @@ fn forward_scalar(plan: &Conv1Plan, planes: &[f32], z: &mut [f32]) {
     }
 }
 
+/// Lanes of the weight-gradient accumulators: each weight's sum is kept as
+/// 8 partial sums across the crops of a chunk and reduced once at the end
+/// ([`reduce_lanes`]), in a fixed order.
+pub const LANES: usize = 8;
+
+/// Sums each weight's [`LANES`] partial sums: `[6·100 · 8] → [6·100]`.
+pub fn reduce_lanes(lanes: &[f32]) -> Vec<f32> {
+    lanes.chunks_exact(LANES).map(|l| l.iter().sum()).collect()
+}
+
 /// Adds one crop's weight and bias gradient: `dw[co·100 + k] += Σ_p dz[co][p]
-/// · planes[offset(k) + p]`, `db[co] += Σ_p dz[co][p]`. `dz` must be zero
-/// at garbage positions.
-pub fn weight_grad(
-    plan: &Conv1Plan,
-    planes: &[f32],
-    dz: &[f32],
-    dw: &mut [f32],
-    db: &mut [f32],
-    path: KernelPath,
-) {
+/// · planes[offset(k) + p]` (into the lane accumulators `dw`, `[6·100 · 8]`).
+/// `dz` must be zero at garbage positions.
+pub fn weight_grad(plan: &Conv1Plan, planes: &[f32], dz: &[f32], dw: &mut [f32], path: KernelPath) {
     assert_eq!(planes.len(), PLANES * PLANE);
     assert_eq!(dz.len(), C1 * P1);
-    assert_eq!(dw.len(), C1 * TAPS1);
+    assert_eq!(dw.len(), C1 * TAPS1 * LANES);
     debug_assert!((0..P1).all(|p| valid_p1(p) || (0..C1).all(|c| dz[c * P1 + p] == 0.0)));
-    for co in 0..C1 {
-        db[co] += dz[co * P1..(co + 1) * P1].iter().sum::<f32>();
-    }
     if path == KernelPath::Auto {
         #[cfg(target_arch = "x86_64")]
         if let Some(simd) = pulp::x86::V3::try_new() {
@@ -119,7 +119,7 @@ pub fn weight_grad(
             for (a, b) in d.iter().zip(x) {
                 acc += a * b;
             }
-            dw[co * TAPS1 + k] += acc;
+            dw[(co * TAPS1 + k) * LANES] += acc;
         }
     }
 }
@@ -127,8 +127,8 @@ pub fn weight_grad(
 #[cfg(target_arch = "x86_64")]
 mod v3 {
     use super::{C1, Conv1Plan, P1, TAPS1};
+    use pulp::f32x8;
     use pulp::x86::V3;
-    use pulp::{Simd, f32x8};
 
     #[inline(always)]
     fn load(s: &[f32]) -> f32x8 {
@@ -218,8 +218,13 @@ mod v3 {
                     }
                 }
                 for co in 0..C1 {
-                    dw[co * TAPS1 + ka] += simd.reduce_sum_f32s(acc[0][co]);
-                    dw[co * TAPS1 + kb] += simd.reduce_sum_f32s(acc[1][co]);
+                    for (t, k) in [(0, ka), (1, kb)] {
+                        let o = (co * TAPS1 + k) * 8;
+                        let l = &mut dw[o..o + 8];
+                        let sum = simd.add_f32x8(load(l), acc[t][co]);
+                        let sum: [f32; 8] = pulp::cast(sum);
+                        l.copy_from_slice(&sum);
+                    }
                 }
             }
         }

@@ -114,6 +114,8 @@ struct Plan {
     conv1: Conv1Plan,
     /// Second conv weights transposed to `[tap][out channel (padded to 16)]`.
     w2t: Vec<f32>,
+    /// Second conv weights in PyTorch order `[out channel][tap]`.
+    w2: Vec<f32>,
     b2: [f32; C2P],
     g1: [f32; C1],
     g2: [f32; C2],
@@ -154,6 +156,7 @@ impl Plan {
         Plan {
             conv1,
             w2t,
+            w2: p[OFF_W2..OFF_B2].to_vec(),
             b2,
             g1,
             g2,
@@ -258,24 +261,37 @@ fn pool2(z2: &[f32], bn: &Affine<C2>, out: &mut [f32], arg2: &mut [u8]) {
     }
 }
 
-fn add_stats<const N: usize>(
-    z: &[f32],
-    len: usize,
-    valid: impl Fn(usize) -> bool,
-    s: &mut [f64; N],
-    ss: &mut [f64; N],
-) {
-    for c in 0..N {
-        let (mut a, mut b) = (0.0f64, 0.0f64);
-        for (p, &v) in z[c * len..(c + 1) * len].iter().enumerate() {
-            if valid(p) {
-                let v = f64::from(v);
-                a += v;
-                b += v * v;
+/// Adds one crop's sums and sums of squares of the first convolution's
+/// output per channel (real positions only), in 8 lanes then in f64.
+#[inline(always)]
+fn add_stats1(z: &[f32], s: &mut [f64; C1], ss: &mut [f64; C1]) {
+    for c in 0..C1 {
+        let mut a = [0.0f32; 8];
+        let mut b = [0.0f32; 8];
+        for (zz, mm) in z[c * P1..(c + 1) * P1]
+            .chunks_exact(8)
+            .zip(VALID_P1.chunks_exact(8))
+        {
+            for l in 0..8 {
+                let v = zz[l] * mm[l];
+                a[l] += v;
+                b[l] += v * v;
             }
         }
-        s[c] += a;
-        ss[c] += b;
+        s[c] += a.iter().map(|&x| f64::from(x)).sum::<f64>();
+        ss[c] += b.iter().map(|&x| f64::from(x)).sum::<f64>();
+    }
+}
+
+/// Adds one crop's sums and sums of squares of the second convolution's output.
+#[inline(always)]
+fn add_stats2(z: &[f32], s: &mut [f64; C2], ss: &mut [f64; C2]) {
+    for c in 0..C2 {
+        for &v in &z[c * Q2..(c + 1) * Q2] {
+            let v = f64::from(v);
+            s[c] += v;
+            ss[c] += v * v;
+        }
     }
 }
 
@@ -336,25 +352,33 @@ impl ConvStackOp {
         out.par_chunks_mut(CHUNK * FEATURES)
             .enumerate()
             .for_each(|(ci, out)| {
-                debug_assert!(ci < n_chunks);
-                let mut planes = vec![0.0f32; PLANES * PLANE];
-                let mut z1 = vec![0.0f32; C1 * P1];
-                let mut m1 = [0.0f32; POOL1_LEN];
-                let mut arg1 = [0u8; POOL1_LEN];
-                let mut z2 = [0.0f32; C2 * Q2];
-                let mut arg2 = [0u8; C2];
-                for (j, i) in chunk_range(ci, self.n).enumerate() {
-                    crop_to_planes(&self.crops[i * CROP_LEN..(i + 1) * CROP_LEN], &mut planes);
-                    conv1::forward(&plan.conv1, &planes, &mut z1, plan.path);
-                    pool1(&z1, &bn1, &mut m1, &mut arg1);
-                    conv2_forward(plan, &m1, &mut z2);
-                    pool2(
-                        &z2,
-                        &bn2,
-                        &mut out[j * FEATURES..(j + 1) * FEATURES],
-                        &mut arg2,
-                    );
-                }
+                with_simd(
+                    #[inline(always)]
+                    || {
+                        debug_assert!(ci < n_chunks);
+                        let mut planes = vec![0.0f32; PLANES * PLANE];
+                        let mut z1 = vec![0.0f32; C1 * P1];
+                        let mut m1 = [0.0f32; POOL1_LEN];
+                        let mut arg1 = [0u8; POOL1_LEN];
+                        let mut z2 = [0.0f32; C2 * Q2];
+                        let mut arg2 = [0u8; C2];
+                        for (j, i) in chunk_range(ci, self.n).enumerate() {
+                            phase_u8_to_planes(
+                                &self.crops[i * CROP_LEN..(i + 1) * CROP_LEN],
+                                &mut planes,
+                            );
+                            conv1::forward(&plan.conv1, &planes, &mut z1, plan.path);
+                            pool1(&z1, &bn1, &mut m1, &mut arg1);
+                            conv2_forward(plan, &m1, &mut z2);
+                            pool2(
+                                &z2,
+                                &bn2,
+                                &mut out[j * FEATURES..(j + 1) * FEATURES],
+                                &mut arg2,
+                            );
+                        }
+                    },
+                )
             });
         out
     }
@@ -366,20 +390,28 @@ impl ConvStackOp {
         let mut chunks: Vec<ChunkFwd> = (0..n_chunks)
             .into_par_iter()
             .map(|ci| {
-                let r = chunk_range(ci, n);
-                let mut c = ChunkFwd {
-                    n: r.len(),
-                    z1: vec![0.0; r.len() * C1 * P1],
-                    ..Default::default()
-                };
-                let mut planes = vec![0.0f32; PLANES * PLANE];
-                for (j, i) in r.enumerate() {
-                    crop_to_planes(&self.crops[i * CROP_LEN..(i + 1) * CROP_LEN], &mut planes);
-                    let z = &mut c.z1[j * C1 * P1..(j + 1) * C1 * P1];
-                    conv1::forward(&plan.conv1, &planes, z, plan.path);
-                    add_stats(z, P1, valid_p1, &mut c.s1, &mut c.ss1);
-                }
-                c
+                with_simd(
+                    #[inline(always)]
+                    || {
+                        let r = chunk_range(ci, n);
+                        let mut c = ChunkFwd {
+                            n: r.len(),
+                            z1: vec![0.0; r.len() * C1 * P1],
+                            ..Default::default()
+                        };
+                        let mut planes = vec![0.0f32; PLANES * PLANE];
+                        for (j, i) in r.enumerate() {
+                            phase_u8_to_planes(
+                                &self.crops[i * CROP_LEN..(i + 1) * CROP_LEN],
+                                &mut planes,
+                            );
+                            let z = &mut c.z1[j * C1 * P1..(j + 1) * C1 * P1];
+                            conv1::forward(&plan.conv1, &planes, z, plan.path);
+                            add_stats1(z, &mut c.s1, &mut c.ss1);
+                        }
+                        c
+                    },
+                )
             })
             .collect();
         let n1 = n * H1 * H1;
@@ -387,21 +419,26 @@ impl ConvStackOp {
         let bn1 = Affine::new(&mean1, &var1, &plan.g1, &plan.be1);
         // Stage B: normalise, ReLU, pool, second convolution and its statistics.
         chunks.par_iter_mut().for_each(|c| {
-            c.m1 = vec![0.0; c.n * POOL1_LEN];
-            c.arg1 = vec![0; c.n * POOL1_LEN];
-            c.z2 = vec![0.0; c.n * C2 * Q2];
-            for j in 0..c.n {
-                let m1 = &mut c.m1[j * POOL1_LEN..(j + 1) * POOL1_LEN];
-                pool1(
-                    &c.z1[j * C1 * P1..(j + 1) * C1 * P1],
-                    &bn1,
-                    m1,
-                    &mut c.arg1[j * POOL1_LEN..(j + 1) * POOL1_LEN],
-                );
-                let z2 = &mut c.z2[j * C2 * Q2..(j + 1) * C2 * Q2];
-                conv2_forward(&plan, m1, z2);
-                add_stats(z2, Q2, |_| true, &mut c.s2, &mut c.ss2);
-            }
+            with_simd(
+                #[inline(always)]
+                || {
+                    c.m1 = vec![0.0; c.n * POOL1_LEN];
+                    c.arg1 = vec![0; c.n * POOL1_LEN];
+                    c.z2 = vec![0.0; c.n * C2 * Q2];
+                    for j in 0..c.n {
+                        let m1 = &mut c.m1[j * POOL1_LEN..(j + 1) * POOL1_LEN];
+                        pool1(
+                            &c.z1[j * C1 * P1..(j + 1) * C1 * P1],
+                            &bn1,
+                            m1,
+                            &mut c.arg1[j * POOL1_LEN..(j + 1) * POOL1_LEN],
+                        );
+                        let z2 = &mut c.z2[j * C2 * Q2..(j + 1) * C2 * Q2];
+                        conv2_forward(&plan, m1, z2);
+                        add_stats2(z2, &mut c.s2, &mut c.ss2);
+                    }
+                },
+            )
         });
         let n2 = n * Q2;
         let (mean2, var2) = finish_stats(chunks.iter().map(|c| (&c.s2, &c.ss2)), n2);
@@ -534,7 +571,7 @@ struct ChunkBwd {
     sdx2: [f64; C2],
     sd1: [f64; C1],
     sdx1: [f64; C1],
-    dw2t: Vec<f32>,
+    dw2: Vec<f32>,
     db2: [f32; C2],
     dw1: Vec<f32>,
     db1: [f32; C1],
@@ -588,50 +625,70 @@ fn backward(saved: &Saved, crops: &[u8], n: usize, g: &[f32]) -> Vec<f32> {
         .par_iter_mut()
         .zip(chunks.par_iter())
         .for_each(|(b, c)| {
-            b.dw2t = vec![0.0; TAPS2 * C2P];
-            b.dy1 = vec![0.0; c.n * C1 * P1];
-            let mut dz2 = [0.0f32; Q2 * C2P];
-            let mut dm1 = [0.0f32; POOL1_LEN];
-            for j in 0..c.n {
-                for co in 0..C2 {
-                    for q in 0..Q2 {
-                        let o = j * C2 * Q2 + co * Q2 + q;
-                        let xh = (c.z2[o] - bn2.mean[co]) * bn2.inv_std[co];
-                        let d = k2a[co] * (b.dy2[o] - k2b[co] - xh * k2c[co]);
-                        dz2[q * C2P + co] = d;
-                        b.db2[co] += d;
-                    }
-                }
-                let m1 = &c.m1[j * POOL1_LEN..(j + 1) * POOL1_LEN];
-                dm1.fill(0.0);
-                for q in 0..Q2 {
-                    let idx = &plan.idx2[q];
-                    let dq = &dz2[q * C2P..(q + 1) * C2P];
-                    for t in 0..TAPS2 {
-                        let v = m1[idx[t] as usize];
-                        let w = &plan.w2t[t * C2P..(t + 1) * C2P];
-                        let dw = &mut b.dw2t[t * C2P..(t + 1) * C2P];
-                        let mut dot = 0.0f32;
-                        for l in 0..C2P {
-                            dw[l] += v * dq[l];
-                            dot += w[l] * dq[l];
+            with_simd(
+                #[inline(always)]
+                || {
+                    b.dw2 = vec![0.0; C2 * TAPS2];
+                    b.dy1 = vec![0.0; c.n * C1 * P1];
+                    let mut dz2 = [[0.0f32; C2]; Q2];
+                    let mut patch = [[0.0f32; TAPS2]; Q2];
+                    let mut dm1 = [0.0f32; POOL1_LEN];
+                    for j in 0..c.n {
+                        for co in 0..C2 {
+                            for q in 0..Q2 {
+                                let o = j * C2 * Q2 + co * Q2 + q;
+                                let xh = (c.z2[o] - bn2.mean[co]) * bn2.inv_std[co];
+                                let d = k2a[co] * (b.dy2[o] - k2b[co] - xh * k2c[co]);
+                                dz2[q][co] = d;
+                                b.db2[co] += d;
+                            }
                         }
-                        dm1[idx[t] as usize] += dot;
+                        let m1 = &c.m1[j * POOL1_LEN..(j + 1) * POOL1_LEN];
+                        for q in 0..Q2 {
+                            for t in 0..TAPS2 {
+                                patch[q][t] = m1[plan.idx2[q][t] as usize];
+                            }
+                        }
+                        // dW2[co][t] += Σ_q dz2[q][co] · patch[q][t]
+                        for co in 0..C2 {
+                            let row = &mut b.dw2[co * TAPS2..(co + 1) * TAPS2];
+                            for q in 0..Q2 {
+                                let d = dz2[q][co];
+                                for t in 0..TAPS2 {
+                                    row[t] += d * patch[q][t];
+                                }
+                            }
+                        }
+                        // dpatch[q][t] = Σ_co dz2[q][co] · W2[co][t], scattered back to the pooled map.
+                        dm1.fill(0.0);
+                        for q in 0..Q2 {
+                            let mut dp = [0.0f32; TAPS2];
+                            for co in 0..C2 {
+                                let d = dz2[q][co];
+                                let w = &plan.w2[co * TAPS2..(co + 1) * TAPS2];
+                                for t in 0..TAPS2 {
+                                    dp[t] += d * w[t];
+                                }
+                            }
+                            for t in 0..TAPS2 {
+                                dm1[plan.idx2[q][t] as usize] += dp[t];
+                            }
+                        }
+                        let dy1 = &mut b.dy1[j * C1 * P1..(j + 1) * C1 * P1];
+                        let z1 = &c.z1[j * C1 * P1..(j + 1) * C1 * P1];
+                        for (o, (&d, &m)) in dm1.iter().zip(m1).enumerate() {
+                            if m > 0.0 {
+                                let ch = o / (HP1 * HP1);
+                                let p = c.arg1[j * POOL1_LEN + o] as usize;
+                                dy1[ch * P1 + p] = d;
+                                let xh = (z1[ch * P1 + p] - bn1.mean[ch]) * bn1.inv_std[ch];
+                                b.sd1[ch] += f64::from(d);
+                                b.sdx1[ch] += f64::from(d) * f64::from(xh);
+                            }
+                        }
                     }
-                }
-                let dy1 = &mut b.dy1[j * C1 * P1..(j + 1) * C1 * P1];
-                let z1 = &c.z1[j * C1 * P1..(j + 1) * C1 * P1];
-                for (o, (&d, &m)) in dm1.iter().zip(m1).enumerate() {
-                    if m > 0.0 {
-                        let ch = o / (HP1 * HP1);
-                        let p = c.arg1[j * POOL1_LEN + o] as usize;
-                        dy1[ch * P1 + p] = d;
-                        let xh = (z1[ch * P1 + p] - bn1.mean[ch]) * bn1.inv_std[ch];
-                        b.sd1[ch] += f64::from(d);
-                        b.sdx1[ch] += f64::from(d) * f64::from(xh);
-                    }
-                }
-            }
+                },
+            )
         });
     let n1 = (n * H1 * H1) as f64;
     let (sd1, sdx1) = sum_parts(parts.iter().map(|p| (&p.sd1, &p.sdx1)));
@@ -649,34 +706,41 @@ fn backward(saved: &Saved, crops: &[u8], n: usize, g: &[f32]) -> Vec<f32> {
         .zip(chunks.par_iter())
         .enumerate()
         .for_each(|(ci, (b, c))| {
-            b.dw1 = vec![0.0; C1 * TAPS1];
-            let mut planes = vec![0.0f32; PLANES * PLANE];
-            let mut dz1 = vec![0.0f32; C1 * P1];
-            for j in 0..c.n {
-                let i = ci * CHUNK + j;
-                crop_to_planes(&crops[i * CROP_LEN..(i + 1) * CROP_LEN], &mut planes);
-                let z1 = &c.z1[j * C1 * P1..(j + 1) * C1 * P1];
-                let dy1 = &b.dy1[j * C1 * P1..(j + 1) * C1 * P1];
-                for ch in 0..C1 {
-                    for p in 0..P1 {
-                        let o = ch * P1 + p;
-                        dz1[o] = if valid_p1(p) {
-                            let xh = (z1[o] - bn1.mean[ch]) * bn1.inv_std[ch];
-                            k1a[ch] * (dy1[o] - k1b[ch] - xh * k1c[ch])
-                        } else {
-                            0.0
-                        };
+            with_simd(
+                #[inline(always)]
+                || {
+                    let mut lanes = vec![0.0f32; C1 * TAPS1 * conv1::LANES];
+                    let mut db_lanes = vec![0.0f32; C1 * P1];
+                    let mut planes = vec![0.0f32; PLANES * PLANE];
+                    let mut dz1 = vec![0.0f32; C1 * P1];
+                    for j in 0..c.n {
+                        let i = ci * CHUNK + j;
+                        phase_u8_to_planes(&crops[i * CROP_LEN..(i + 1) * CROP_LEN], &mut planes);
+                        let z1 = &c.z1[j * C1 * P1..(j + 1) * C1 * P1];
+                        let dy1 = &b.dy1[j * C1 * P1..(j + 1) * C1 * P1];
+                        for ch in 0..C1 {
+                            // dz = a·(dy − b − c·(z − μ)·s) = a·dy − a·c·s·z + a·(c·s·μ − b), masked.
+                            let k_dy = k1a[ch];
+                            let k_z = -k1a[ch] * k1c[ch] * bn1.inv_std[ch];
+                            let k_0 =
+                                k1a[ch] * (k1c[ch] * bn1.inv_std[ch] * bn1.mean[ch] - k1b[ch]);
+                            let z = &z1[ch * P1..(ch + 1) * P1];
+                            let dy = &dy1[ch * P1..(ch + 1) * P1];
+                            for (p, d) in dz1[ch * P1..(ch + 1) * P1].iter_mut().enumerate() {
+                                *d = VALID_P1[p] * (k_dy * dy[p] + k_z * z[p] + k_0);
+                            }
+                        }
+                        for (acc, d) in db_lanes.iter_mut().zip(&dz1) {
+                            *acc += d;
+                        }
+                        conv1::weight_grad(&plan.conv1, &planes, &dz1, &mut lanes, plan.path);
                     }
-                }
-                conv1::weight_grad(
-                    &plan.conv1,
-                    &planes,
-                    &dz1,
-                    &mut b.dw1,
-                    &mut b.db1,
-                    plan.path,
-                );
-            }
+                    b.dw1 = conv1::reduce_lanes(&lanes);
+                    for ch in 0..C1 {
+                        b.db1[ch] = db_lanes[ch * P1..(ch + 1) * P1].iter().sum();
+                    }
+                },
+            )
         });
     // Gather, in chunk order.
     let mut grad = vec![0.0f64; N_PARAMS];
@@ -687,10 +751,8 @@ fn backward(saved: &Saved, crops: &[u8], n: usize, g: &[f32]) -> Vec<f32> {
         for c in 0..C1 {
             grad[OFF_B1 + c] += f64::from(b.db1[c]);
         }
-        for t in 0..TAPS2 {
-            for co in 0..C2 {
-                grad[OFF_W2 + co * TAPS2 + t] += f64::from(b.dw2t[t * C2P + co]);
-            }
+        for (k, v) in b.dw2.iter().enumerate() {
+            grad[OFF_W2 + k] += f64::from(*v);
         }
         for c in 0..C2 {
             grad[OFF_B2 + c] += f64::from(b.db2[c]);

@@ -99,20 +99,86 @@ pub fn tap_offset(k: usize) -> usize {
     (c * 4 + (ky & 1) * 2 + (kx & 1)) * PLANE + (ky >> 1) * PH + (kx >> 1)
 }
 
-/// Splits one `[row][column][channel]` u8 crop into its phase planes, scaled
-/// to `[0, 1]` (`planes` must hold [`PLANES`] · [`PLANE`] values).
-pub fn crop_to_planes(crop: &[u8], planes: &mut [f32]) {
-    debug_assert_eq!(crop.len(), CROP_LEN);
-    debug_assert_eq!(planes.len(), PLANES * PLANE);
-    const SCALE: f32 = 1.0 / 255.0;
+/// Bytes of one phase plane as stored (14 · 14, no padding).
+pub const PLANE_STORED: usize = PH * PH;
+
+/// Reorders one crop from `[row][column][channel]` values in `[0, 1]` to the
+/// stored form: u8 (`round(255 · v)`, clamped) in phase-plane order
+/// `[channel][row parity][column parity][row / 2][column / 2]`. The replay
+/// buffer keeps crops like this so that the kernels read them contiguously.
+pub fn crop_to_phase_u8(hwc: &[f32], out: &mut [u8]) {
+    debug_assert_eq!(hwc.len(), CROP_LEN);
+    debug_assert_eq!(out.len(), CROP_LEN);
     for y in 0..CROP {
         for x in 0..CROP {
             let base = (y >> 1) * PH + (x >> 1);
             let phase = (y & 1) * 2 + (x & 1);
-            let src = &crop[(y * CROP + x) * IN_C..(y * CROP + x + 1) * IN_C];
-            for (c, &v) in src.iter().enumerate() {
-                planes[(c * 4 + phase) * PLANE + base] = f32::from(v) * SCALE;
+            for c in 0..IN_C {
+                let v = hwc[(y * CROP + x) * IN_C + c];
+                out[(c * 4 + phase) * PLANE_STORED + base] =
+                    (v.clamp(0.0, 1.0) * 255.0).round() as u8;
             }
         }
     }
 }
+
+/// As [`crop_to_phase_u8`] for a crop that is already u8 `[row][column][channel]`.
+pub fn hwc_u8_to_phase_u8(hwc: &[u8], out: &mut [u8]) {
+    debug_assert_eq!(hwc.len(), CROP_LEN);
+    debug_assert_eq!(out.len(), CROP_LEN);
+    for y in 0..CROP {
+        for x in 0..CROP {
+            let base = (y >> 1) * PH + (x >> 1);
+            let phase = (y & 1) * 2 + (x & 1);
+            for c in 0..IN_C {
+                out[(c * 4 + phase) * PLANE_STORED + base] = hwc[(y * CROP + x) * IN_C + c];
+            }
+        }
+    }
+}
+
+/// Expands one stored crop (phase order, u8) to f32 phase planes in `[0, 1]`
+/// with [`PLANE`]-long zero-padded rows (`planes` must hold
+/// [`PLANES`] · [`PLANE`] values; its padding must be zero).
+#[inline(always)]
+pub fn phase_u8_to_planes(src: &[u8], planes: &mut [f32]) {
+    debug_assert_eq!(src.len(), CROP_LEN);
+    debug_assert_eq!(planes.len(), PLANES * PLANE);
+    const SCALE: f32 = 1.0 / 255.0;
+    for k in 0..PLANES {
+        let s = &src[k * PLANE_STORED..(k + 1) * PLANE_STORED];
+        let d = &mut planes[k * PLANE..k * PLANE + PLANE_STORED];
+        for (d, &s) in d.iter_mut().zip(s) {
+            *d = f32::from(s) * SCALE;
+        }
+    }
+}
+
+/// Runs `f` with the best SIMD instruction set of this CPU enabled (AVX2 +
+/// FMA on x86-64 when present), so that the compiler vectorises the plain
+/// loops inlined into it. The result is the same computation.
+#[inline(always)]
+pub fn with_simd<R>(f: impl FnOnce() -> R) -> R {
+    struct Op<F>(F);
+    impl<R, F: FnOnce() -> R> pulp::WithSimd for Op<F> {
+        type Output = R;
+        #[inline(always)]
+        fn with_simd<S: pulp::Simd>(self, _simd: S) -> R {
+            (self.0)()
+        }
+    }
+    pulp::Arch::new().dispatch(Op(f))
+}
+
+/// 1 at real output positions of the first convolution, 0 at garbage ones.
+pub const VALID_P1: [f32; P1] = {
+    let mut v = [0.0; P1];
+    let mut p = 0;
+    while p < P1 {
+        if p < H1 * PH && p % PH < H1 {
+            v[p] = 1.0;
+        }
+        p += 1;
+    }
+    v
+};

@@ -1,0 +1,100 @@
+//! The update benchmark behind `explorllm bench sac`: gradient updates of
+//! the full paper network on random data of the real shapes.
+
+use crate::error::RlError;
+use crate::sac::Sac;
+use crate::{PolicyKind, SacConfig};
+use explorllm_api::{
+    ACTION_DIM, AgentObservation, Algorithm, CROP_CHANNELS, CROP_SIZE, Transition,
+};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+use std::time::Instant;
+
+/// A random observation of the real shapes: random crops, centres and
+/// flags, every object present.
+pub fn random_observation(rng: &mut ChaCha8Rng, objects: usize) -> AgentObservation {
+    let n = objects;
+    AgentObservation {
+        num_objects: n as u32,
+        crop_size: CROP_SIZE as u32,
+        crops: (0..n * CROP_SIZE * CROP_SIZE * CROP_CHANNELS)
+            .map(|_| rng.random::<f32>())
+            .collect(),
+        centres: (0..2 * n).map(|_| rng.random::<f32>()).collect(),
+        in_hand: (0..n).map(|i| if i == 0 { 1.0 } else { 0.0 }).collect(),
+        goal: (0..2 * n)
+            .map(|i| if i == 1 || i == 8 { 1.0 } else { 0.0 })
+            .collect(),
+        index: (0..n).map(|i| i as f32 / (n - 1).max(1) as f32).collect(),
+        present: vec![1.0; n],
+    }
+}
+
+/// Result of [`run`].
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchResult {
+    /// Gradient updates per second.
+    pub updates_per_s: f64,
+    /// Milliseconds per update.
+    pub ms_per_update: f64,
+    /// Threads of the rayon pool it ran in.
+    pub threads: usize,
+    /// Batch size.
+    pub batch: usize,
+    /// Updates timed.
+    pub updates: usize,
+}
+
+/// Fills a buffer with `fill` random transitions (10-step episodes), runs
+/// `warmup` untimed updates, then times `updates` updates. Run it inside
+/// the rayon pool whose size should be reported.
+pub fn run(
+    batch: usize,
+    updates: usize,
+    warmup: usize,
+    fill: usize,
+    seed: u64,
+) -> Result<BenchResult, RlError> {
+    let cfg = SacConfig {
+        policy: PolicyKind::Attention { objects: 6 },
+        batch_size: batch,
+        buffer_size: fill.max(batch),
+        learning_starts: 0,
+        ..SacConfig::default()
+    };
+    let mut sac = Sac::new(cfg, seed)?;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut obs = random_observation(&mut rng, 6);
+    for i in 0..fill {
+        let next = random_observation(&mut rng, 6);
+        let t = Transition {
+            observation: obs.clone(),
+            action: (0..ACTION_DIM)
+                .map(|_| rng.random_range(-1.0..1.0))
+                .collect(),
+            reward: rng.random_range(-0.3..1.0),
+            next_observation: next.clone(),
+            terminated: i % 10 == 9,
+            truncated: false,
+        };
+        sac.observe(&t).map_err(|e| RlError::Input(e.to_string()))?;
+        obs = if i % 10 == 9 {
+            random_observation(&mut rng, 6)
+        } else {
+            next
+        };
+    }
+    sac.train(warmup.max(1))?;
+    let t0 = Instant::now();
+    sac.train(updates)?;
+    let dt = t0.elapsed().as_secs_f64();
+    Ok(BenchResult {
+        updates_per_s: updates as f64 / dt,
+        ms_per_update: 1e3 * dt / updates as f64,
+        threads: rayon::current_num_threads(),
+        batch,
+        updates,
+    })
+}

@@ -1,0 +1,484 @@
+//! Checkpoints: one safetensors file with every array (networks, target,
+//! Adam moments, batch-norm statistics, replay buffer) and a small JSON
+//! manifest with the rest (config, counters, entropy coefficient, RNG
+//! states) and the SHA-256 of the safetensors file.
+//!
+//! On disk a checkpoint is a directory with `sac.safetensors` and
+//! `manifest.json`, each written to a temporary file, synced and renamed; the
+//! manifest goes last, so a crash leaves the previous checkpoint or a pair
+//! whose hash does not match (refused with a clear error). In memory
+//! ([`Algorithm::save_state`](explorllm_api::Algorithm::save_state)) both
+//! parts are joined: magic, manifest length, manifest, safetensors bytes.
+
+use crate::buffer::BufferParts;
+use crate::config::SacConfig;
+use crate::error::RlError;
+use crate::kernels::BnStats;
+use crate::params::ParamSet;
+use crate::sac::Sac;
+use candle_core::Tensor;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::path::Path;
+
+/// Identifies the format in the manifest.
+pub const FORMAT: &str = "explorllm-sac-checkpoint";
+/// Version of the format this build writes and reads.
+pub const VERSION: u32 = 1;
+/// File name of the arrays inside a checkpoint directory.
+pub const TENSORS_FILE: &str = "sac.safetensors";
+/// File name of the manifest inside a checkpoint directory.
+pub const MANIFEST_FILE: &str = "manifest.json";
+const MAGIC: &[u8; 8] = b"EXSACv1\n";
+
+/// State of one ChaCha generator.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RngState {
+    /// Seed, hex.
+    pub seed: String,
+    /// Stream number.
+    pub stream: u64,
+    /// Position in the stream, in 32-bit words (decimal, it is a u128).
+    pub word_pos: String,
+}
+
+impl RngState {
+    fn of(r: &ChaCha8Rng) -> Self {
+        RngState {
+            seed: hex::encode(r.get_seed()),
+            stream: r.get_stream(),
+            word_pos: r.get_word_pos().to_string(),
+        }
+    }
+
+    fn restore(&self) -> Result<ChaCha8Rng, RlError> {
+        let bad = || RlError::Checkpoint("manifest has a malformed RNG state".into());
+        let seed: [u8; 32] = hex::decode(&self.seed)
+            .map_err(|_| bad())?
+            .try_into()
+            .map_err(|_| bad())?;
+        let mut r = ChaCha8Rng::from_seed(seed);
+        r.set_stream(self.stream);
+        r.set_word_pos(self.word_pos.parse().map_err(|_| bad())?);
+        Ok(r)
+    }
+}
+
+/// The manifest.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// Always [`FORMAT`].
+    pub format: String,
+    /// Format version.
+    pub version: u32,
+    /// The learner's configuration.
+    pub config: SacConfig,
+    /// Seed the learner was built from.
+    pub seed: u64,
+    /// Transitions observed.
+    pub steps: u64,
+    /// Gradient steps taken.
+    pub updates: u64,
+    /// `log α`, as the bits of an f64 (exact).
+    pub log_ent_coef_bits: u64,
+    /// Adam state of `log α`: steps, and the bits of m and v.
+    pub ent_adam: [u64; 3],
+    /// Adam steps of the actor and the critic.
+    pub adam_steps: [u64; 2],
+    /// Generators: act, update, sample.
+    pub rng: [RngState; 3],
+    /// Names of the arrays, in order.
+    pub tensors: Vec<String>,
+    /// SHA-256 of the safetensors bytes, hex.
+    pub tensors_sha256: String,
+}
+
+struct Arrays {
+    names: Vec<String>,
+    bytes: Vec<(Dtype, Vec<usize>, Vec<u8>)>,
+}
+
+impl Arrays {
+    fn push(&mut self, name: String, dtype: Dtype, shape: Vec<usize>, bytes: Vec<u8>) {
+        self.names.push(name);
+        self.bytes.push((dtype, shape, bytes));
+    }
+    fn f32(&mut self, name: String, shape: Vec<usize>, v: &[f32]) {
+        self.push(
+            name,
+            Dtype::F32,
+            shape,
+            v.iter().flat_map(|x| x.to_le_bytes()).collect(),
+        );
+    }
+    fn u64(&mut self, name: String, v: &[u64]) {
+        self.push(
+            name,
+            Dtype::U64,
+            vec![v.len()],
+            v.iter().flat_map(|x| x.to_le_bytes()).collect(),
+        );
+    }
+}
+
+fn params_to(arrays: &mut Arrays, set: &ParamSet) -> Result<(), RlError> {
+    for (name, var) in set.entries() {
+        let v = var.as_tensor().flatten_all()?.to_vec1::<f32>()?;
+        arrays.f32(name.clone(), var.dims().to_vec(), &v);
+    }
+    Ok(())
+}
+
+fn encode(sac: &Sac) -> Result<(Manifest, Vec<u8>), RlError> {
+    let mut a = Arrays {
+        names: Vec::new(),
+        bytes: Vec::new(),
+    };
+    params_to(&mut a, &sac.actor_params)?;
+    params_to(&mut a, &sac.critic_params)?;
+    params_to(&mut a, &sac.target_params)?;
+    for (group, opt) in [("actor", &sac.actor_opt), ("critic", &sac.critic_opt)] {
+        for (i, (m, v)) in opt.m.iter().zip(&opt.v).enumerate() {
+            a.f32(format!("adam.{group}.{i}.m"), vec![m.len()], m);
+            a.f32(format!("adam.{group}.{i}.v"), vec![v.len()], v);
+        }
+    }
+    for (net, stats) in [
+        ("actor", sac.actor.encoder.running()),
+        ("critic", sac.critic.encoder.running()),
+        ("critic_target", sac.critic_target.encoder.running()),
+    ] {
+        if let Some(s) = stats {
+            a.f32(format!("bn.{net}"), vec![2 * (6 + 12)], &s.to_vec());
+        }
+    }
+    let b = sac.buffer.to_parts();
+    a.push(
+        "buffer.obs_crops".into(),
+        Dtype::U8,
+        vec![b.obs_crops.len()],
+        b.obs_crops,
+    );
+    a.f32(
+        "buffer.obs_floats".into(),
+        vec![b.obs_floats.len()],
+        &b.obs_floats,
+    );
+    a.u64("buffer.t_obs".into(), &b.t_obs);
+    a.u64("buffer.t_next".into(), &b.t_next);
+    a.f32("buffer.actions".into(), vec![b.actions.len()], &b.actions);
+    a.f32("buffer.rewards".into(), vec![b.rewards.len()], &b.rewards);
+    a.f32("buffer.dones".into(), vec![b.dones.len()], &b.dones);
+    a.u64("buffer.counters".into(), &b.counters);
+
+    let views: Vec<(String, TensorView)> = a
+        .names
+        .iter()
+        .zip(&a.bytes)
+        .map(|(n, (d, s, bytes))| Ok((n.clone(), TensorView::new(*d, s.clone(), bytes)?)))
+        .collect::<Result<_, safetensors::SafeTensorError>>()
+        .map_err(|e| RlError::Checkpoint(format!("cannot build the array file: {e}")))?;
+    let tensors = safetensors::serialize(views, None)
+        .map_err(|e| RlError::Checkpoint(format!("cannot serialise arrays: {e}")))?;
+    let manifest = Manifest {
+        format: FORMAT.into(),
+        version: VERSION,
+        config: sac.cfg.clone(),
+        seed: sac.seed,
+        steps: sac.steps,
+        updates: sac.updates,
+        log_ent_coef_bits: sac.log_ent_coef.to_bits(),
+        ent_adam: [
+            sac.ent_opt.t,
+            sac.ent_opt.m.to_bits(),
+            sac.ent_opt.v.to_bits(),
+        ],
+        adam_steps: [sac.actor_opt.t, sac.critic_opt.t],
+        rng: [
+            RngState::of(&sac.rng_act),
+            RngState::of(&sac.rng_update),
+            RngState::of(&sac.rng_sample),
+        ],
+        tensors: a.names,
+        tensors_sha256: hex::encode(Sha256::digest(&tensors)),
+    };
+    Ok((manifest, tensors))
+}
+
+/// The whole learner state as one byte string.
+pub fn to_bytes(sac: &Sac) -> Result<Vec<u8>, RlError> {
+    let (manifest, tensors) = encode(sac)?;
+    let m = serde_json::to_vec(&manifest)
+        .map_err(|e| RlError::Checkpoint(format!("cannot write the manifest: {e}")))?;
+    let mut out = Vec::with_capacity(16 + m.len() + tensors.len());
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&(m.len() as u64).to_le_bytes());
+    out.extend_from_slice(&m);
+    out.extend_from_slice(&tensors);
+    Ok(out)
+}
+
+/// Restores a state written by [`to_bytes`] into `sac`, which must have been
+/// built with the same configuration. On error `sac` is unchanged.
+pub fn load_bytes(sac: &mut Sac, bytes: &[u8]) -> Result<(), RlError> {
+    if bytes.len() < 16 || &bytes[..8] != MAGIC {
+        return Err(RlError::Checkpoint(
+            "not an explorllm SAC state (bad magic bytes): pass bytes written by save_state".into(),
+        ));
+    }
+    let len = u64::from_le_bytes(bytes[8..16].try_into().expect("8 bytes")) as usize;
+    if bytes.len() < 16 + len {
+        return Err(RlError::Checkpoint(format!(
+            "state is truncated: the manifest needs {len} bytes, {} are there",
+            bytes.len() - 16
+        )));
+    }
+    let manifest: Manifest = serde_json::from_slice(&bytes[16..16 + len])
+        .map_err(|e| RlError::Checkpoint(format!("manifest is not valid: {e}")))?;
+    apply(sac, &manifest, &bytes[16 + len..])
+}
+
+fn write_atomic(path: &Path, data: &[u8]) -> Result<(), RlError> {
+    use std::io::Write;
+    let io = |source| RlError::Io {
+        path: path.display().to_string(),
+        source,
+    };
+    let tmp = path.with_extension("tmp");
+    let mut f = std::fs::File::create(&tmp).map_err(io)?;
+    f.write_all(data).map_err(io)?;
+    f.sync_all().map_err(io)?;
+    drop(f);
+    std::fs::rename(&tmp, path).map_err(io)
+}
+
+/// Writes a checkpoint directory (created if missing).
+pub fn save(sac: &Sac, dir: &Path) -> Result<(), RlError> {
+    std::fs::create_dir_all(dir).map_err(|source| RlError::Io {
+        path: dir.display().to_string(),
+        source,
+    })?;
+    let (manifest, tensors) = encode(sac)?;
+    write_atomic(&dir.join(TENSORS_FILE), &tensors)?;
+    let m = serde_json::to_vec_pretty(&manifest)
+        .map_err(|e| RlError::Checkpoint(format!("cannot write the manifest: {e}")))?;
+    write_atomic(&dir.join(MANIFEST_FILE), &m)
+}
+
+/// Loads a checkpoint directory into `sac` (built with the same configuration).
+pub fn load(sac: &mut Sac, dir: &Path) -> Result<(), RlError> {
+    let read = |name: &str| {
+        let p = dir.join(name);
+        std::fs::read(&p).map_err(|source| RlError::Io {
+            path: p.display().to_string(),
+            source,
+        })
+    };
+    let m = read(MANIFEST_FILE)?;
+    let manifest: Manifest = serde_json::from_slice(&m)
+        .map_err(|e| RlError::Checkpoint(format!("{MANIFEST_FILE} is not valid: {e}")))?;
+    let tensors = read(TENSORS_FILE)?;
+    apply(sac, &manifest, &tensors)
+}
+
+/// Builds a learner from a checkpoint directory, using its configuration.
+pub fn open(dir: &Path) -> Result<Sac, RlError> {
+    let p = dir.join(MANIFEST_FILE);
+    let m = std::fs::read(&p).map_err(|source| RlError::Io {
+        path: p.display().to_string(),
+        source,
+    })?;
+    let manifest: Manifest = serde_json::from_slice(&m)
+        .map_err(|e| RlError::Checkpoint(format!("{MANIFEST_FILE} is not valid: {e}")))?;
+    let mut sac = Sac::new(manifest.config.clone(), manifest.seed)?;
+    load(&mut sac, dir)?;
+    Ok(sac)
+}
+
+fn f32s(st: &SafeTensors, name: &str, shape: &[usize]) -> Result<Vec<f32>, RlError> {
+    let t = st
+        .tensor(name)
+        .map_err(|e| RlError::Checkpoint(format!("array {name} is missing: {e}")))?;
+    if t.dtype() != Dtype::F32 || t.shape() != shape {
+        return Err(RlError::Checkpoint(format!(
+            "array {name} is {:?} {:?}, this learner needs f32 {:?}: the checkpoint was written by a learner with another configuration",
+            t.dtype(),
+            t.shape(),
+            shape
+        )));
+    }
+    Ok(t.data()
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes")))
+        .collect())
+}
+
+fn any_len(st: &SafeTensors, name: &str, dtype: Dtype) -> Result<Vec<u8>, RlError> {
+    let t = st
+        .tensor(name)
+        .map_err(|e| RlError::Checkpoint(format!("array {name} is missing: {e}")))?;
+    if t.dtype() != dtype || t.shape().len() != 1 {
+        return Err(RlError::Checkpoint(format!(
+            "array {name} has type {:?} and shape {:?}, expected a vector of {dtype:?}",
+            t.dtype(),
+            t.shape()
+        )));
+    }
+    Ok(t.data().to_vec())
+}
+
+fn to_f32(b: Vec<u8>) -> Vec<f32> {
+    b.chunks_exact(4)
+        .map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes")))
+        .collect()
+}
+
+fn to_u64(b: Vec<u8>) -> Vec<u64> {
+    b.chunks_exact(8)
+        .map(|c| u64::from_le_bytes(c.try_into().expect("8 bytes")))
+        .collect()
+}
+
+fn apply(sac: &mut Sac, manifest: &Manifest, tensors: &[u8]) -> Result<(), RlError> {
+    if manifest.format != FORMAT || manifest.version != VERSION {
+        return Err(RlError::Checkpoint(format!(
+            "format {} version {} is not {FORMAT} version {VERSION}",
+            manifest.format, manifest.version
+        )));
+    }
+    if manifest.config != sac.cfg {
+        let have = serde_json::to_value(&sac.cfg).unwrap_or_default();
+        let got = serde_json::to_value(&manifest.config).unwrap_or_default();
+        let diff: Vec<String> = match (have, got) {
+            (serde_json::Value::Object(h), serde_json::Value::Object(g)) => h
+                .iter()
+                .filter(|(k, v)| g.get(*k) != Some(v))
+                .map(|(k, v)| {
+                    format!(
+                        "{k}: learner {v}, checkpoint {}",
+                        g.get(k).cloned().unwrap_or_default()
+                    )
+                })
+                .collect(),
+            _ => vec![],
+        };
+        return Err(RlError::Checkpoint(format!(
+            "checkpoint was written with another configuration ({}); build the learner from the checkpoint's config",
+            diff.join("; ")
+        )));
+    }
+    let digest = hex::encode(Sha256::digest(tensors));
+    if digest != manifest.tensors_sha256 {
+        return Err(RlError::Checkpoint(format!(
+            "array data is corrupt or belongs to another manifest (SHA-256 {digest}, manifest says {})",
+            manifest.tensors_sha256
+        )));
+    }
+    let st = SafeTensors::deserialize(tensors)
+        .map_err(|e| RlError::Checkpoint(format!("array file is not valid safetensors: {e}")))?;
+
+    // Decode everything first; only then touch the learner.
+    let mut param_values = Vec::new();
+    for set in [&sac.actor_params, &sac.critic_params, &sac.target_params] {
+        let mut vals = Vec::new();
+        for (name, var) in set.entries() {
+            vals.push(f32s(&st, name, var.dims())?);
+        }
+        param_values.push(vals);
+    }
+    let mut moments = Vec::new();
+    for (group, opt) in [("actor", &sac.actor_opt), ("critic", &sac.critic_opt)] {
+        let mut mv = Vec::new();
+        for (i, m) in opt.m.iter().enumerate() {
+            mv.push((
+                f32s(&st, &format!("adam.{group}.{i}.m"), &[m.len()])?,
+                f32s(&st, &format!("adam.{group}.{i}.v"), &[m.len()])?,
+            ));
+        }
+        moments.push(mv);
+    }
+    let mut bn = Vec::new();
+    for (net, has) in [
+        ("actor", sac.actor.encoder.running().is_some()),
+        ("critic", sac.critic.encoder.running().is_some()),
+        (
+            "critic_target",
+            sac.critic_target.encoder.running().is_some(),
+        ),
+    ] {
+        bn.push(if has {
+            Some(BnStats::from_slice(&f32s(&st, &format!("bn.{net}"), &[36])?).expect("36 values"))
+        } else {
+            None
+        });
+    }
+    let counters: [u64; 4] = to_u64(any_len(&st, "buffer.counters", Dtype::U64)?)
+        .try_into()
+        .map_err(|_| RlError::Checkpoint("buffer.counters must hold 4 values".into()))?;
+    let parts = BufferParts {
+        obs_crops: any_len(&st, "buffer.obs_crops", Dtype::U8)?,
+        obs_floats: to_f32(any_len(&st, "buffer.obs_floats", Dtype::F32)?),
+        t_obs: to_u64(any_len(&st, "buffer.t_obs", Dtype::U64)?),
+        t_next: to_u64(any_len(&st, "buffer.t_next", Dtype::U64)?),
+        actions: to_f32(any_len(&st, "buffer.actions", Dtype::F32)?),
+        rewards: to_f32(any_len(&st, "buffer.rewards", Dtype::F32)?),
+        dones: to_f32(any_len(&st, "buffer.dones", Dtype::F32)?),
+        counters,
+    };
+    let mut buffer = sac.buffer.clone();
+    buffer.restore(parts)?;
+    let rngs = [
+        manifest.rng[0].restore()?,
+        manifest.rng[1].restore()?,
+        manifest.rng[2].restore()?,
+    ];
+
+    // Apply.
+    for (set, vals) in [&sac.actor_params, &sac.critic_params, &sac.target_params]
+        .into_iter()
+        .zip(param_values)
+    {
+        for ((_, var), v) in set.entries().iter().zip(vals) {
+            var.set(&Tensor::from_vec(v, var.shape(), var.device())?)?;
+        }
+    }
+    for (opt, mv) in [&mut sac.actor_opt, &mut sac.critic_opt]
+        .into_iter()
+        .zip(moments)
+    {
+        for (i, (m, v)) in mv.into_iter().enumerate() {
+            opt.m[i] = m;
+            opt.v[i] = v;
+        }
+    }
+    sac.actor_opt.t = manifest.adam_steps[0];
+    sac.critic_opt.t = manifest.adam_steps[1];
+    for (enc, s) in [
+        &mut sac.actor.encoder,
+        &mut sac.critic.encoder,
+        &mut sac.critic_target.encoder,
+    ]
+    .into_iter()
+    .zip(bn)
+    {
+        if let (Some(dst), Some(s)) = (enc.running_mut(), s) {
+            *dst = s;
+        }
+    }
+    sac.buffer = buffer;
+    let [ra, ru, rs] = rngs;
+    sac.rng_act = ra;
+    sac.rng_update = ru;
+    sac.rng_sample = rs;
+    sac.steps = manifest.steps;
+    sac.updates = manifest.updates;
+    sac.seed = manifest.seed;
+    sac.log_ent_coef = f64::from_bits(manifest.log_ent_coef_bits);
+    sac.ent_opt.t = manifest.ent_adam[0];
+    sac.ent_opt.m = f64::from_bits(manifest.ent_adam[1]);
+    sac.ent_opt.v = f64::from_bits(manifest.ent_adam[2]);
+    Ok(())
+}

@@ -1,0 +1,543 @@
+//! Soft Actor-Critic (Haarnoja et al. 2018, "Soft Actor-Critic Algorithms
+//! and Applications"), step for step as Stable-Baselines3 2.x's `SAC.train`.
+//!
+//! Batch norm follows SB3 exactly: during `train()` SB3 puts actor and
+//! critic in training mode, so the actor's forwards on both the
+//! observations and (under `no_grad`) the next observations use batch
+//! statistics and move the actor's running statistics, and both critic
+//! forwards (critic loss, then actor loss after the critic step) do the same
+//! for the critic. The target critic is always in evaluation mode (running
+//! statistics), and after each Polyak step its running statistics are copied
+//! from the critic (`polyak_update(batch_norm_stats, …, 1.0)`). `act` uses
+//! evaluation mode, as SB3's `predict` does.
+//!
+//! One deliberate saving: for the actor loss SB3 back-propagates through the
+//! critic's encoder too, then discards those gradients (only the actor
+//! optimiser steps). Here that encoder forward carries no gradient; the
+//! actor's gradient is the same.
+
+use crate::adam::{Adam, ScalarAdam};
+use crate::buffer::{ObsLayout, ObsRecord, ReplayBuffer, Sample};
+use crate::config::{PolicyKind, SacConfig};
+use crate::error::RlError;
+use crate::kernels::KernelPath;
+use crate::network::{Actor, Critic, EncoderSpec, Mode};
+use crate::obs;
+use crate::params::{Init, ParamSet};
+use candle_core::{Device, Tensor};
+use explorllm_api::{AgentObservation, Algorithm, Metric, PluginError, PluginInfo, Transition};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+
+/// SB3's ε in the tanh log-probability correction `log(1 − tanh(u)² + ε)`.
+const TANH_EPS: f64 = 1e-6;
+
+/// The learner.
+pub struct Sac {
+    pub(crate) cfg: SacConfig,
+    pub(crate) actor: Actor,
+    pub(crate) critic: Critic,
+    pub(crate) critic_target: Critic,
+    pub(crate) actor_params: ParamSet,
+    pub(crate) critic_params: ParamSet,
+    pub(crate) target_params: ParamSet,
+    pub(crate) actor_opt: Adam,
+    pub(crate) critic_opt: Adam,
+    pub(crate) log_ent_coef: f64,
+    pub(crate) ent_opt: ScalarAdam,
+    pub(crate) buffer: ReplayBuffer,
+    /// Noise and warm-up actions of `act`.
+    pub(crate) rng_act: ChaCha8Rng,
+    /// Gaussian noise of the updates.
+    pub(crate) rng_update: ChaCha8Rng,
+    /// Replay sampling.
+    pub(crate) rng_sample: ChaCha8Rng,
+    /// Transitions observed.
+    pub(crate) steps: u64,
+    /// Gradient steps taken.
+    pub(crate) updates: u64,
+    pub(crate) seed: u64,
+    path: KernelPath,
+}
+
+/// Squashed sample: action `tanh(u)` and `log π(a|s)` with the tanh correction.
+struct Squashed {
+    action: Tensor,
+    log_prob: Tensor,
+}
+
+fn squash(mu: &Tensor, log_std: &Tensor, noise: &Tensor) -> candle_core::Result<Squashed> {
+    // u = μ + σ·ε; log N(u; μ, σ) = −ε²/2 − log σ − log √(2π) (its gradient
+    // w.r.t. μ and σ through u cancels, as in PyTorch's rsample + log_prob).
+    let u = (mu + log_std.exp()?.mul(noise)?)?;
+    let action = u.tanh()?;
+    let half_log_2pi = 0.5 * (2.0 * std::f64::consts::PI).ln();
+    let gauss = ((noise.sqr()? * -0.5)? - log_std)?.affine(1.0, -half_log_2pi)?;
+    let corr = (action.sqr()?.affine(-1.0, 1.0 + TANH_EPS)?).log()?;
+    let log_prob = (gauss - corr)?.sum_keepdim(1)?;
+    Ok(Squashed { action, log_prob })
+}
+
+impl Sac {
+    /// Builds the learner; `seed` fixes initial weights, noise and sampling.
+    pub fn new(cfg: SacConfig, seed: u64) -> Result<Self, RlError> {
+        Self::with_kernels(cfg, seed, KernelPath::Auto)
+    }
+
+    /// As [`Sac::new`], choosing the kernel implementation (tests compare them).
+    pub fn with_kernels(cfg: SacConfig, seed: u64, path: KernelPath) -> Result<Self, RlError> {
+        cfg.validate().map_err(RlError::Config)?;
+        let spec = match cfg.policy {
+            PolicyKind::Attention { objects } => EncoderSpec::Attention { objects },
+            PolicyKind::Mlp { obs_dim } => EncoderSpec::Flat { dim: obs_dim },
+        };
+        let a = cfg.action_dim;
+        let mut init_rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut actor_params = ParamSet::default();
+        let actor = Actor::new(
+            &mut Init {
+                set: &mut actor_params,
+                rng: &mut init_rng,
+                prefix: "actor.".into(),
+            },
+            spec,
+            &cfg.net_arch,
+            a,
+            path,
+        )?;
+        // The target starts as an exact copy: same generator state, own variables.
+        let mut target_rng = init_rng.clone();
+        let mut critic_params = ParamSet::default();
+        let critic = Critic::new(
+            &mut Init {
+                set: &mut critic_params,
+                rng: &mut init_rng,
+                prefix: "critic.".into(),
+            },
+            spec,
+            &cfg.net_arch,
+            a,
+            path,
+        )?;
+        let mut target_params = ParamSet::default();
+        let critic_target = Critic::new(
+            &mut Init {
+                set: &mut target_params,
+                rng: &mut target_rng,
+                prefix: "critic_target.".into(),
+            },
+            spec,
+            &cfg.net_arch,
+            a,
+            path,
+        )?;
+        let actor_opt = Adam::new(
+            &actor_params,
+            cfg.learning_rate,
+            cfg.adam_beta1,
+            cfg.adam_beta2,
+            cfg.adam_eps,
+        );
+        let critic_opt = Adam::new(
+            &critic_params,
+            cfg.learning_rate,
+            cfg.adam_beta1,
+            cfg.adam_beta2,
+            cfg.adam_eps,
+        );
+        let buffer = ReplayBuffer::new(Self::layout_of(&cfg), a, cfg.buffer_size);
+        Ok(Sac {
+            log_ent_coef: cfg.ent_coef_init.ln(),
+            cfg,
+            actor,
+            critic,
+            critic_target,
+            actor_params,
+            critic_params,
+            target_params,
+            actor_opt,
+            critic_opt,
+            ent_opt: ScalarAdam {
+                t: 0,
+                m: 0.0,
+                v: 0.0,
+            },
+            buffer,
+            rng_act: ChaCha8Rng::seed_from_u64(seed ^ 0xA11CE),
+            rng_update: ChaCha8Rng::seed_from_u64(seed ^ 0xB0B),
+            rng_sample: ChaCha8Rng::seed_from_u64(seed ^ 0x5A3F1E),
+            steps: 0,
+            updates: 0,
+            seed,
+            path,
+        })
+    }
+
+    fn layout_of(cfg: &SacConfig) -> ObsLayout {
+        match cfg.policy {
+            PolicyKind::Attention { objects } => obs::attention_layout(objects),
+            PolicyKind::Mlp { obs_dim } => ObsLayout {
+                crop_bytes: 0,
+                floats: obs_dim,
+            },
+        }
+    }
+
+    fn objects(&self) -> Option<usize> {
+        match self.cfg.policy {
+            PolicyKind::Attention { objects } => Some(objects),
+            PolicyKind::Mlp { .. } => None,
+        }
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SacConfig {
+        &self.cfg
+    }
+
+    /// The replay buffer.
+    pub fn buffer(&self) -> &ReplayBuffer {
+        &self.buffer
+    }
+
+    /// Transitions observed so far.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Gradient steps taken so far.
+    pub fn updates(&self) -> u64 {
+        self.updates
+    }
+
+    /// The current entropy coefficient α.
+    pub fn ent_coef(&self) -> f64 {
+        self.log_ent_coef.exp()
+    }
+
+    /// Number of scalar parameters of actor and critic (the target not counted).
+    pub fn num_parameters(&self) -> (usize, usize) {
+        (self.actor_params.numel(), self.critic_params.numel())
+    }
+
+    fn record_of_vector(&self, v: &[f32]) -> Result<ObsRecord, RlError> {
+        let want = self.buffer.layout().floats;
+        if self.objects().is_some() || v.len() != want {
+            return Err(RlError::Input(format!(
+                "vector observation of {} values given to a learner that takes {}",
+                v.len(),
+                match self.objects() {
+                    Some(_) => "object-centric observations".to_string(),
+                    None => format!("{want} values"),
+                }
+            )));
+        }
+        if !v.iter().all(|x| x.is_finite()) {
+            return Err(RlError::Input(
+                "observation contains NaN or infinite values".into(),
+            ));
+        }
+        Ok(ObsRecord {
+            crops: Vec::new(),
+            floats: v.to_vec(),
+        })
+    }
+
+    fn record_of_agent(&self, o: &AgentObservation) -> Result<ObsRecord, RlError> {
+        match self.objects() {
+            Some(n) => obs::record_from_agent(o, n),
+            None => Err(RlError::Input(
+                "object-centric observation given to an MLP-policy learner".into(),
+            )),
+        }
+    }
+
+    /// Chooses an action for a stored-form observation.
+    pub fn act_record(
+        &mut self,
+        rec: &ObsRecord,
+        deterministic: bool,
+    ) -> Result<Vec<f32>, RlError> {
+        let a = self.cfg.action_dim;
+        if !deterministic && (self.steps as usize) < self.cfg.learning_starts {
+            // SB3 samples the action space uniformly before learning starts.
+            return Ok((0..a)
+                .map(|_| self.rng_act.random_range(-1.0f32..=1.0))
+                .collect());
+        }
+        let batch = obs::batch_from_rows(rec.crops.clone(), &rec.floats, 1, self.objects())?;
+        let (mu, log_std) = self.actor.forward(&batch, Mode::Eval)?;
+        let out = if deterministic {
+            mu.tanh()?
+        } else {
+            let noise: Vec<f32> = (0..a)
+                .map(|_| self.rng_act.sample(StandardNormal))
+                .collect();
+            let noise = Tensor::from_vec(noise, (1, a), &Device::Cpu)?;
+            (mu + log_std.exp()?.mul(&noise)?)?.tanh()?
+        };
+        Ok(out.flatten_all()?.to_vec1::<f32>()?)
+    }
+
+    /// [`Algorithm::act`] for vector observations (MLP policy).
+    pub fn act_vector(&mut self, obs: &[f32], deterministic: bool) -> Result<Vec<f32>, RlError> {
+        let rec = self.record_of_vector(obs)?;
+        self.act_record(&rec, deterministic)
+    }
+
+    /// [`Algorithm::observe`] for vector observations (MLP policy);
+    /// `terminated` stops bootstrapping, truncation does not.
+    pub fn observe_vector(
+        &mut self,
+        obs: &[f32],
+        action: &[f32],
+        reward: f32,
+        next: &[f32],
+        terminated: bool,
+    ) -> Result<(), RlError> {
+        let o = self.record_of_vector(obs)?;
+        let n = self.record_of_vector(next)?;
+        self.observe_record(&o, action, reward, &n, terminated)
+    }
+
+    fn observe_record(
+        &mut self,
+        o: &ObsRecord,
+        action: &[f32],
+        reward: f32,
+        n: &ObsRecord,
+        terminated: bool,
+    ) -> Result<(), RlError> {
+        if !reward.is_finite() || !action.iter().all(|v| v.is_finite()) {
+            return Err(RlError::Input(
+                "transition has a NaN or infinite reward or action".into(),
+            ));
+        }
+        self.buffer.push(o, action, reward, n, terminated)?;
+        self.steps += 1;
+        Ok(())
+    }
+
+    /// SB3's schedule: after `learning_starts` steps, every `train_freq`
+    /// steps, run `gradient_steps` updates. Call once per environment step.
+    /// Returns the metrics averaged over the gradient steps (empty when it
+    /// did not learn).
+    pub fn maybe_train(&mut self) -> Result<Vec<Metric>, RlError> {
+        let s = self.steps as usize;
+        if s == 0
+            || s <= self.cfg.learning_starts
+            || !s.is_multiple_of(self.cfg.train_freq)
+            || self.buffer.is_empty()
+        {
+            return Ok(Vec::new());
+        }
+        self.train(self.cfg.gradient_steps)
+    }
+
+    /// Runs `gradient_steps` SAC updates now (SB3's `SAC.train`), returning
+    /// the metrics averaged over them.
+    pub fn train(&mut self, gradient_steps: usize) -> Result<Vec<Metric>, RlError> {
+        if self.buffer.is_empty() {
+            return Err(RlError::Input(
+                "cannot train on an empty replay buffer".into(),
+            ));
+        }
+        let mut sums: Vec<(String, f64)> = Vec::new();
+        for g in 0..gradient_steps {
+            let m = self.train_step(g)?;
+            if sums.is_empty() {
+                sums = m;
+            } else {
+                for (s, (_, v)) in sums.iter_mut().zip(m) {
+                    s.1 += v;
+                }
+            }
+        }
+        let k = gradient_steps.max(1) as f64;
+        let mut out: Vec<Metric> = sums
+            .into_iter()
+            .map(|(n, v)| Metric::new(n, v / k))
+            .collect();
+        out.push(Metric::new("n_updates", self.updates as f64));
+        Ok(out)
+    }
+
+    fn noise(&mut self, rows: usize) -> candle_core::Result<Tensor> {
+        let a = self.cfg.action_dim;
+        let v: Vec<f32> = (0..rows * a)
+            .map(|_| self.rng_update.sample(StandardNormal))
+            .collect();
+        Tensor::from_vec(v, (rows, a), &Device::Cpu)
+    }
+
+    /// One gradient step, in SB3's order.
+    fn train_step(&mut self, gradient_step: usize) -> Result<Vec<(String, f64)>, RlError> {
+        let b = self.cfg.batch_size;
+        let a = self.cfg.action_dim;
+        let dev = &Device::Cpu;
+        let Sample {
+            n,
+            obs_crops,
+            obs_floats,
+            next_crops,
+            next_floats,
+            actions,
+            rewards,
+            dones,
+        } = self.buffer.sample(b, &mut self.rng_sample)?;
+        let objects = self.objects();
+        let obs = obs::batch_from_rows(obs_crops, &obs_floats, n, objects)?;
+        let next = obs::batch_from_rows(next_crops, &next_floats, n, objects)?;
+        let actions = Tensor::from_vec(actions, (n, a), dev)?;
+        let rewards = Tensor::from_vec(rewards, (n, 1), dev)?;
+        let not_done = Tensor::from_vec(dones, (n, 1), dev)?.affine(-1.0, 1.0)?;
+
+        // Action by the current actor for the sampled states: a ~ π(·|s).
+        let (mu, log_std) = self.actor.forward(&obs, Mode::Train)?;
+        let eps = self.noise(n)?;
+        let pi = squash(&mu, &log_std, &eps)?;
+        let log_prob_v = pi.log_prob.flatten_all()?.to_vec1::<f32>()?;
+        let mean_log_prob = log_prob_v.iter().map(|&v| f64::from(v)).sum::<f64>() / n as f64;
+
+        // Entropy coefficient: J(α) = E[−log α · (log π + H̄)] (SAC paper eq. 18).
+        let ent_coef = self.log_ent_coef.exp();
+        let target_entropy = self.cfg.target_entropy();
+        let mut ent_coef_loss = 0.0;
+        if self.cfg.learn_ent_coef {
+            ent_coef_loss = -self.log_ent_coef * (mean_log_prob + target_entropy);
+            let grad = -(mean_log_prob + target_entropy);
+            let c = &self.cfg;
+            self.ent_opt.step(
+                &mut self.log_ent_coef,
+                grad,
+                c.learning_rate,
+                c.adam_beta1,
+                c.adam_beta2,
+                c.adam_eps,
+            );
+        }
+
+        // Soft Bellman target: y = r + γ(1 − d)(min Q̄(s', a') − α log π(a'|s')), a' ~ π(·|s').
+        let target_q = {
+            let (mu_n, log_std_n) = self.actor.forward(&next, Mode::TrainNoGrad)?;
+            let eps_n = self.noise(n)?;
+            let nx = squash(&mu_n.detach(), &log_std_n.detach(), &eps_n)?;
+            let f_t = self.critic_target.features(&next, Mode::Eval)?;
+            let [q1, q2] = self.critic_target.q_values(&f_t, &nx.action)?;
+            let next_q = (q1.minimum(&q2)? - (nx.log_prob * ent_coef)?)?;
+            (rewards + (not_done * self.cfg.gamma)?.mul(&next_q)?)?.detach()
+        };
+
+        // Critic: J_Q = ½ Σᵢ E[(Qᵢ(s, a) − y)²] (SAC paper eq. 5).
+        let f = self.critic.features(&obs, Mode::Train)?;
+        let [q1, q2] = self.critic.q_values(&f, &actions)?;
+        let critic_loss = ((q1.broadcast_sub(&target_q)?.sqr()?.mean_all()?
+            + q2.broadcast_sub(&target_q)?.sqr()?.mean_all()?)?
+            * 0.5)?;
+        let grads = critic_loss.backward()?;
+        self.critic_opt.step(&self.critic_params, &grads)?;
+        drop(grads);
+
+        // Actor: J_π = E[α log π(a|s) − min Qᵢ(s, a)], a ~ π(·|s) reparameterised (eq. 7/12).
+        let f_pi = self.critic.features(&obs, Mode::TrainNoGrad)?.detach();
+        let [qp1, qp2] = self.critic.q_values(&f_pi, &pi.action)?;
+        let min_q = qp1.minimum(&qp2)?;
+        let actor_loss = ((pi.log_prob * ent_coef)? - &min_q)?.mean_all()?;
+        let grads = actor_loss.backward()?;
+        self.actor_opt.step(&self.actor_params, &grads)?;
+        drop(grads);
+
+        // Target critic: θ̄ ← τθ + (1 − τ)θ̄; batch-norm statistics copied.
+        if gradient_step.is_multiple_of(self.cfg.target_update_interval) {
+            self.polyak_update()?;
+        }
+        self.updates += 1;
+
+        Ok(vec![
+            (
+                "critic_loss".into(),
+                f64::from(critic_loss.to_scalar::<f32>()?),
+            ),
+            (
+                "actor_loss".into(),
+                f64::from(actor_loss.to_scalar::<f32>()?),
+            ),
+            ("ent_coef".into(), ent_coef),
+            ("ent_coef_loss".into(), ent_coef_loss),
+            ("log_prob".into(), mean_log_prob),
+            (
+                "q_mean".into(),
+                f64::from(q1.mean_all()?.to_scalar::<f32>()?),
+            ),
+        ])
+    }
+
+    /// SB3's `polyak_update` of the target critic, and its copy of the
+    /// batch-norm running statistics.
+    pub fn polyak_update(&mut self) -> candle_core::Result<()> {
+        let tau = self.cfg.tau as f32;
+        for ((_, src), (_, dst)) in self
+            .critic_params
+            .entries()
+            .iter()
+            .zip(self.target_params.entries())
+        {
+            let s = src.as_tensor().flatten_all()?.to_vec1::<f32>()?;
+            let mut d = dst.as_tensor().flatten_all()?.to_vec1::<f32>()?;
+            for (x, y) in d.iter_mut().zip(&s) {
+                *x = *x * (1.0 - tau) + *y * tau;
+            }
+            dst.set(&Tensor::from_vec(d, dst.shape(), dst.device())?)?;
+        }
+        if let (Some(src), Some(dst)) = (
+            self.critic.encoder.running().cloned(),
+            self.critic_target.encoder.running_mut(),
+        ) {
+            *dst = src;
+        }
+        Ok(())
+    }
+
+    /// The kernel path in use.
+    pub fn kernel_path(&self) -> KernelPath {
+        self.path
+    }
+}
+
+impl Algorithm for Sac {
+    fn info(&self) -> PluginInfo {
+        PluginInfo {
+            name: "sac".into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+            description: "Soft Actor-Critic (SB3 semantics) with the paper's object-centric attention network".into(),
+        }
+    }
+
+    fn act(
+        &mut self,
+        observation: &AgentObservation,
+        deterministic: bool,
+    ) -> Result<Vec<f32>, PluginError> {
+        let rec = self.record_of_agent(observation)?;
+        Ok(self.act_record(&rec, deterministic)?)
+    }
+
+    fn observe(&mut self, t: &Transition) -> Result<(), PluginError> {
+        let o = self.record_of_agent(&t.observation)?;
+        let n = self.record_of_agent(&t.next_observation)?;
+        Ok(self.observe_record(&o, &t.action, t.reward, &n, t.terminated)?)
+    }
+
+    fn update(&mut self) -> Result<Vec<Metric>, PluginError> {
+        Ok(self.maybe_train()?)
+    }
+
+    fn save_state(&mut self) -> Result<Vec<u8>, PluginError> {
+        Ok(crate::checkpoint::to_bytes(self)?)
+    }
+
+    fn load_state(&mut self, state: &[u8]) -> Result<(), PluginError> {
+        Ok(crate::checkpoint::load_bytes(self, state)?)
+    }
+}
