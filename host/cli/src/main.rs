@@ -8,6 +8,9 @@ mod plugins_cmd;
 mod policies_cmd;
 mod sac_cmd;
 mod sim_cmd;
+mod eval_cmd;
+mod sweep_cmd;
+mod train_cmd;
 
 use clap::{Parser, Subcommand};
 
@@ -30,6 +33,14 @@ enum Command {
     /// Generate, build, evaluate and select LLM-written exploration policies.
     #[command(subcommand)]
     Policies(policies_cmd::PoliciesCommand),
+    /// Train an ExploRLLM agent (Algorithm 1 over the configured plugins).
+    Train(train_cmd::TrainArgs),
+    /// Evaluate a checkpoint or a baseline; one JSON line last.
+    Eval(eval_cmd::EvalArgs),
+    /// Train over a grid of epsilon values and seeds (local workers or Slurm).
+    Sweep(sweep_cmd::SweepArgs),
+    /// Tables and curves of a sweep folder.
+    Report(sweep_cmd::ReportArgs),
     /// Benchmarks; each prints one JSON line last.
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -51,6 +62,10 @@ fn main() -> std::process::ExitCode {
         Command::Plugins(cmd) => plugins_cmd::run(cmd),
         Command::Policies(cmd) => policies_cmd::run(cmd),
         Command::Render(args) => sim_cmd::render(args),
+        Command::Train(args) => train_cmd::run(args),
+        Command::Eval(args) => eval_cmd::run(args),
+        Command::Sweep(args) => sweep_cmd::run(args),
+        Command::Report(args) => sweep_cmd::report(args),
         Command::Bench(BenchCommand::Env(args)) => sim_cmd::bench_env(args),
         Command::Bench(BenchCommand::Sac(args)) => sac_cmd::bench_sac(args),
         Command::Bench(BenchCommand::Plugin(args)) => plugins_cmd::bench_plugin(args),

@@ -378,7 +378,7 @@ pub struct ExperimentConfig {
 }
 
 fn default_perception() -> PluginSection {
-    PluginSection::new(PluginSpec::Builtin("basic".into()))
+    PluginSection::new(PluginSpec::Builtin("default".into()))
 }
 
 impl ExperimentConfig {

@@ -11,9 +11,11 @@
 //! - [`tfevents`], [`logs`], [`checkpoint`]: what a run writes.
 //! - [`eval`]: evaluation and the baselines; [`planner`]: LH → SH commands.
 //! - [`sweep`], [`stats`], [`report`], [`plot`]: experiments over ε and seeds.
+//! - [`builtins`]: the other crates' plugins under their config names.
 //! - [`toy`]: small, fast, real plugins for tests and debugging.
 
 pub mod affordance;
+pub mod builtins;
 pub mod checkpoint;
 pub mod config;
 pub mod env;

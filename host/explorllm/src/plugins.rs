@@ -2,7 +2,8 @@
 //! registry that turns such a string (plus its settings) into a trait object.
 //!
 //! The registry holds factories. This crate registers its own built-ins
-//! ([`crate::toy`] and [`crate::perception::BasicPerception`]); the binary
+//! ([`crate::toy`], [`crate::perception::DefaultPerception`] and, in
+//! [`crate::builtins`], the simulator, detectors, SAC and the Wasm loaders); the binary
 //! adds the other crates' built-ins and a Wasm loader, so that this crate
 //! stays testable on its own.
 
@@ -112,7 +113,7 @@ pub enum RegistryError {
     },
 }
 
-type Factory<T> = Arc<dyn Fn() -> Result<Box<T>, PluginError> + Send + Sync>;
+type Factory<T> = Arc<dyn Fn(&str) -> Result<Box<T>, PluginError> + Send + Sync>;
 type WasmFactory<T> = Arc<dyn Fn(&Path) -> Result<Box<T>, PluginError> + Send + Sync>;
 
 /// Factories for one plugin kind.
@@ -141,7 +142,12 @@ impl<T: ?Sized> Kind<T> {
         }
     }
 
-    fn create(&self, spec: &PluginSpec) -> Result<Box<T>, RegistryError> {
+    fn create(
+        &self,
+        spec: &PluginSpec,
+        settings: &str,
+        configure: impl Fn(&mut T, &str) -> Result<(), PluginError>,
+    ) -> Result<Box<T>, RegistryError> {
         match spec {
             PluginSpec::Builtin(name) => {
                 let f = self
@@ -152,7 +158,7 @@ impl<T: ?Sized> Kind<T> {
                         name: name.clone(),
                         known: self.builtins.keys().cloned().collect::<Vec<_>>().join(", "),
                     })?;
-                f().map_err(|source| RegistryError::Configure {
+                f(settings).map_err(|source| RegistryError::Configure {
                     kind: self.name,
                     spec: spec.to_string(),
                     source,
@@ -171,11 +177,17 @@ impl<T: ?Sized> Kind<T> {
                     path: path.clone(),
                     reason: "this build registers no Wasm loader for this kind".into(),
                 })?;
-                loader(path).map_err(|e| RegistryError::Wasm {
+                let mut p = loader(path).map_err(|e| RegistryError::Wasm {
                     kind: self.name,
                     path: path.clone(),
                     reason: e.to_string(),
-                })
+                })?;
+                configure(&mut p, settings).map_err(|source| RegistryError::Configure {
+                    kind: self.name,
+                    spec: spec.to_string(),
+                    source,
+                })?;
+                Ok(p)
             }
         }
     }
@@ -212,60 +224,148 @@ impl Registry {
     }
 
     /// A registry with this crate's own built-ins: the toy tabletop family
-    /// (see [`crate::toy`]), the basic perception and the template planner.
+    /// (see [`crate::toy`]), the project's perception, the template planner,
+    /// and everything [`crate::builtins::register`] adds.
     pub fn with_builtins() -> Self {
         let mut r = Self::empty();
         crate::toy::register(&mut r);
-        r.add_perception("basic", || Ok(Box::new(crate::perception::BasicPerception)));
+        crate::builtins::register(&mut r);
+        r.add_perception("default", || {
+            Ok(Box::new(crate::perception::DefaultPerception))
+        });
         r.add_planner("template", || Ok(Box::new(crate::planner::TemplatePlanner)));
         r
     }
 
-    /// Registers a built-in simulator backend.
+    /// Registers a built-in SimBackend: `f` makes a fresh one and the
+    /// registry then passes it the settings through `configure`.
     pub fn add_sim(
         &mut self,
         name: &str,
         f: impl Fn() -> Result<Box<dyn SimBackend>, PluginError> + Send + Sync + 'static,
     ) {
+        self.add_sim_with_settings(name, move |s| {
+            let mut p = f()?;
+            p.configure(s)?;
+            Ok(p)
+        });
+    }
+
+    /// Registers a built-in SimBackend whose factory takes the settings text itself.
+    pub fn add_sim_with_settings(
+        &mut self,
+        name: &str,
+        f: impl Fn(&str) -> Result<Box<dyn SimBackend>, PluginError> + Send + Sync + 'static,
+    ) {
         self.sims.builtins.insert(name.into(), Arc::new(f));
     }
-    /// Registers a built-in detector.
+    /// Registers a built-in Detector: `f` makes a fresh one and the
+    /// registry then passes it the settings through `configure`.
     pub fn add_detector(
         &mut self,
         name: &str,
         f: impl Fn() -> Result<Box<dyn Detector>, PluginError> + Send + Sync + 'static,
     ) {
+        self.add_detector_with_settings(name, move |s| {
+            let mut p = f()?;
+            p.configure(s)?;
+            Ok(p)
+        });
+    }
+
+    /// Registers a built-in Detector whose factory takes the settings text itself.
+    pub fn add_detector_with_settings(
+        &mut self,
+        name: &str,
+        f: impl Fn(&str) -> Result<Box<dyn Detector>, PluginError> + Send + Sync + 'static,
+    ) {
         self.detectors.builtins.insert(name.into(), Arc::new(f));
     }
-    /// Registers a built-in exploration policy.
+    /// Registers a built-in ExplorationPolicy: `f` makes a fresh one and the
+    /// registry then passes it the settings through `configure`.
     pub fn add_policy(
         &mut self,
         name: &str,
         f: impl Fn() -> Result<Box<dyn ExplorationPolicy>, PluginError> + Send + Sync + 'static,
     ) {
+        self.add_policy_with_settings(name, move |s| {
+            let mut p = f()?;
+            p.configure(s)?;
+            Ok(p)
+        });
+    }
+
+    /// Registers a built-in ExplorationPolicy whose factory takes the settings text itself.
+    pub fn add_policy_with_settings(
+        &mut self,
+        name: &str,
+        f: impl Fn(&str) -> Result<Box<dyn ExplorationPolicy>, PluginError> + Send + Sync + 'static,
+    ) {
         self.policies.builtins.insert(name.into(), Arc::new(f));
     }
-    /// Registers a built-in algorithm.
+    /// Registers a built-in Algorithm: `f` makes a fresh one and the
+    /// registry then passes it the settings through `configure`.
     pub fn add_algorithm(
         &mut self,
         name: &str,
         f: impl Fn() -> Result<Box<dyn Algorithm>, PluginError> + Send + Sync + 'static,
     ) {
+        self.add_algorithm_with_settings(name, move |s| {
+            let mut p = f()?;
+            p.configure(s)?;
+            Ok(p)
+        });
+    }
+
+    /// Registers a built-in Algorithm whose factory takes the settings text itself.
+    pub fn add_algorithm_with_settings(
+        &mut self,
+        name: &str,
+        f: impl Fn(&str) -> Result<Box<dyn Algorithm>, PluginError> + Send + Sync + 'static,
+    ) {
         self.algorithms.builtins.insert(name.into(), Arc::new(f));
     }
-    /// Registers a built-in perception (observation builder + action mapping).
+    /// Registers a built-in Perception: `f` makes a fresh one and the
+    /// registry then passes it the settings through `configure`.
     pub fn add_perception(
         &mut self,
         name: &str,
         f: impl Fn() -> Result<Box<dyn Perception>, PluginError> + Send + Sync + 'static,
     ) {
+        self.add_perception_with_settings(name, move |s| {
+            let mut p = f()?;
+            p.configure(s)?;
+            Ok(p)
+        });
+    }
+
+    /// Registers a built-in Perception whose factory takes the settings text itself.
+    pub fn add_perception_with_settings(
+        &mut self,
+        name: &str,
+        f: impl Fn(&str) -> Result<Box<dyn Perception>, PluginError> + Send + Sync + 'static,
+    ) {
         self.perceptions.builtins.insert(name.into(), Arc::new(f));
     }
-    /// Registers a built-in long-horizon planner.
+    /// Registers a built-in Planner: `f` makes a fresh one and the
+    /// registry then passes it the settings through `configure`.
     pub fn add_planner(
         &mut self,
         name: &str,
         f: impl Fn() -> Result<Box<dyn Planner>, PluginError> + Send + Sync + 'static,
+    ) {
+        self.add_planner_with_settings(name, move |s| {
+            let p = f()?;
+            let _ = s;
+            Ok(p)
+        });
+    }
+
+    /// Registers a built-in Planner whose factory takes the settings text itself.
+    pub fn add_planner_with_settings(
+        &mut self,
+        name: &str,
+        f: impl Fn(&str) -> Result<Box<dyn Planner>, PluginError> + Send + Sync + 'static,
     ) {
         self.planners.builtins.insert(name.into(), Arc::new(f));
     }
@@ -320,10 +420,7 @@ impl Registry {
         spec: &PluginSpec,
         settings: &str,
     ) -> Result<Box<dyn SimBackend>, RegistryError> {
-        let mut p = self.sims.create(spec)?;
-        p.configure(settings)
-            .map_err(|source| configure_err(self.sims.name, spec, source))?;
-        Ok(p)
+        self.sims.create(spec, settings, |p, s| p.configure(s))
     }
     /// Creates and configures a detector.
     pub fn detector(
@@ -331,10 +428,7 @@ impl Registry {
         spec: &PluginSpec,
         settings: &str,
     ) -> Result<Box<dyn Detector>, RegistryError> {
-        let mut p = self.detectors.create(spec)?;
-        p.configure(settings)
-            .map_err(|source| configure_err(self.detectors.name, spec, source))?;
-        Ok(p)
+        self.detectors.create(spec, settings, |p, s| p.configure(s))
     }
     /// Creates and configures an exploration policy.
     pub fn policy(
@@ -342,10 +436,7 @@ impl Registry {
         spec: &PluginSpec,
         settings: &str,
     ) -> Result<Box<dyn ExplorationPolicy>, RegistryError> {
-        let mut p = self.policies.create(spec)?;
-        p.configure(settings)
-            .map_err(|source| configure_err(self.policies.name, spec, source))?;
-        Ok(p)
+        self.policies.create(spec, settings, |p, s| p.configure(s))
     }
     /// Creates and configures an algorithm.
     pub fn algorithm(
@@ -353,10 +444,8 @@ impl Registry {
         spec: &PluginSpec,
         settings: &str,
     ) -> Result<Box<dyn Algorithm>, RegistryError> {
-        let mut p = self.algorithms.create(spec)?;
-        p.configure(settings)
-            .map_err(|source| configure_err(self.algorithms.name, spec, source))?;
-        Ok(p)
+        self.algorithms
+            .create(spec, settings, |p, s| p.configure(s))
     }
     /// Creates and configures a perception.
     pub fn perception(
@@ -364,22 +453,12 @@ impl Registry {
         spec: &PluginSpec,
         settings: &str,
     ) -> Result<Box<dyn Perception>, RegistryError> {
-        let mut p = self.perceptions.create(spec)?;
-        p.configure(settings)
-            .map_err(|source| configure_err(self.perceptions.name, spec, source))?;
-        Ok(p)
+        self.perceptions
+            .create(spec, settings, |p, s| p.configure(s))
     }
     /// Creates a planner.
     pub fn planner(&self, spec: &PluginSpec) -> Result<Box<dyn Planner>, RegistryError> {
-        self.planners.create(spec)
-    }
-}
-
-fn configure_err(kind: &'static str, spec: &PluginSpec, source: PluginError) -> RegistryError {
-    RegistryError::Configure {
-        kind,
-        spec: spec.to_string(),
-        source,
+        self.planners.create(spec, "", |_, _| Ok(()))
     }
 }
 

@@ -69,12 +69,26 @@ const TABLE_RGB: [u8; 3] = [110, 105, 100];
 
 /// Registers the toy plugins under their built-in names.
 pub fn register(r: &mut Registry) {
-    r.add_sim("toy-tabletop", || Ok(Box::new(ToyTabletop::default())));
-    r.add_detector("toy-ground-truth", || {
-        Ok(Box::new(ToyGroundTruth::default()))
+    r.add_sim_with_settings("toy-tabletop", |s| {
+        let mut p = ToyTabletop::default();
+        p.configure(s)?;
+        Ok(Box::new(p))
     });
-    r.add_policy("toy-rule", || Ok(Box::new(ToyRulePolicy::default())));
-    r.add_algorithm("toy-tabular", || Ok(Box::new(TabularLearner::default())));
+    r.add_detector_with_settings("toy-ground-truth", |s| {
+        let mut p = ToyGroundTruth::default();
+        p.configure(s)?;
+        Ok(Box::new(p))
+    });
+    r.add_policy_with_settings("toy-rule", |s| {
+        let mut p = ToyRulePolicy::default();
+        p.configure(s)?;
+        Ok(Box::new(p))
+    });
+    r.add_algorithm_with_settings("toy-tabular", |s| {
+        let mut p = TabularLearner::default();
+        p.configure(s)?;
+        Ok(Box::new(p))
+    });
 }
 
 fn parse_settings<T: for<'de> Deserialize<'de> + Default>(
@@ -991,7 +1005,7 @@ impl TabularLearner {
     }
 
     fn discrete(action: &[f32], obs: &AgentObservation) -> usize {
-        let place = action[0] > crate::perception::PLACE_THRESHOLD;
+        let place = action[0] > explorllm_perception::PLACE_THRESHOLD;
         let obj = (0..NUM_OBJECTS)
             .filter(|&i| obs.present.get(i).copied().unwrap_or(0.0) > 0.5)
             .max_by(|&a, &b| action[1 + a].total_cmp(&action[1 + b]).then(b.cmp(&a)))

@@ -40,6 +40,9 @@ plugin = "builtin:toy-rule"
 pick_map = "centre"
 [algorithm]
 plugin = "builtin:toy-tabular"
+[algorithm.settings]
+explore = 0.1
+residual_sigma = 0.25
 "#
     );
     ExperimentConfig::parse(&text, Path::new("<test>")).unwrap()

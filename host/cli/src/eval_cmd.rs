@@ -1,0 +1,115 @@
+//! `explorllm eval CHECKPOINT ...`: the agent or a baseline, one JSON line last.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use explorllm::Registry;
+use explorllm::config::{InitName, SplitName, TaskName};
+use explorllm::eval::{DetectorChoice, EvalRequest, EvalSource, Method, eval_request};
+
+/// Arguments of `explorllm eval`.
+#[derive(clap::Args, Debug)]
+pub struct EvalArgs {
+    /// A run folder or checkpoint folder; for `--mode cap`, a config file works too.
+    pub checkpoint: PathBuf,
+    /// agent | cap | socratic | inner-monologue.
+    #[arg(long, default_value = "agent", value_parser = Method::parse)]
+    pub mode: Method,
+    /// sh | lh.
+    #[arg(long, default_value = "sh", value_parser = parse_task)]
+    pub task: TaskName,
+    /// no | ao.
+    #[arg(long, default_value = "no", value_parser = parse_init)]
+    pub init: InitName,
+    /// seen | unseen.
+    #[arg(long, default_value = "seen", value_parser = parse_split)]
+    pub colors: SplitName,
+    /// seen | unseen.
+    #[arg(long, default_value = "seen", value_parser = parse_split)]
+    pub letters: SplitName,
+    /// Episodes (paper: 50).
+    #[arg(long, default_value_t = 50)]
+    pub episodes: u32,
+    /// gt (the training detector) | pixel (the config's [eval.detector]).
+    #[arg(long, default_value = "pixel", value_parser = parse_detector)]
+    pub detector: DetectorChoice,
+    /// Seed of the evaluation episodes.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Step cap per episode (default: the config's evaluation cap).
+    #[arg(long)]
+    pub max_steps: Option<u32>,
+    /// Print the JSON line (always printed last; this flag drops the table).
+    #[arg(long)]
+    pub json: bool,
+    /// Also append the JSON line to this file (e.g. SWEEP/evals/cap.jsonl for `report`).
+    #[arg(long)]
+    pub save: Option<PathBuf>,
+}
+
+fn parse_task(s: &str) -> Result<TaskName, String> {
+    match s {
+        "sh" => Ok(TaskName::Sh),
+        "lh" => Ok(TaskName::Lh),
+        _ => Err("use sh or lh".into()),
+    }
+}
+fn parse_init(s: &str) -> Result<InitName, String> {
+    match s {
+        "no" => Ok(InitName::No),
+        "ao" => Ok(InitName::Ao),
+        _ => Err("use no or ao".into()),
+    }
+}
+fn parse_split(s: &str) -> Result<SplitName, String> {
+    match s {
+        "seen" => Ok(SplitName::Seen),
+        "unseen" => Ok(SplitName::Unseen),
+        _ => Err("use seen or unseen".into()),
+    }
+}
+fn parse_detector(s: &str) -> Result<DetectorChoice, String> {
+    match s {
+        "gt" => Ok(DetectorChoice::Gt),
+        "pixel" => Ok(DetectorChoice::Pixel),
+        _ => Err("use gt or pixel".into()),
+    }
+}
+
+/// Runs `explorllm eval`.
+pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
+    let req = EvalRequest {
+        method: args.mode,
+        task: args.task,
+        init: args.init,
+        colors: args.colors,
+        letters: args.letters,
+        episodes: args.episodes,
+        detector: args.detector,
+        seed: args.seed,
+        max_steps: args.max_steps,
+    };
+    let source = if args.checkpoint.extension().is_some_and(|e| e == "toml") {
+        EvalSource::Config(&args.checkpoint)
+    } else {
+        EvalSource::Checkpoint(&args.checkpoint)
+    };
+    let rep = eval_request(source, &Registry::with_builtins(), &req)?;
+    if !args.json {
+        print!("{}", rep.markdown());
+    }
+    let line = serde_json::to_string(&rep)?;
+    if let Some(p) = &args.save {
+        use std::io::Write;
+        if let Some(d) = p.parent() {
+            std::fs::create_dir_all(d)?;
+        }
+        let mut f = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(p)?;
+        writeln!(f, "{line}")?;
+    }
+    println!("{line}");
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,94 @@
+//! `explorllm train CONFIG.toml [--out DIR] [--resume] [--quiet]`.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use explorllm::train::{Progress, TrainObserver, TrainOptions, train};
+use explorllm::{ExperimentConfig, Registry};
+use indicatif::{ProgressBar, ProgressStyle};
+
+/// Arguments of `explorllm train`.
+#[derive(clap::Args, Debug)]
+pub struct TrainArgs {
+    /// The experiment config (see examples/).
+    pub config: PathBuf,
+    /// Run folder (default: runs/<config name>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Continue the run in --out from its latest checkpoint (a finished run is skipped).
+    #[arg(long)]
+    pub resume: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+struct Bar(Option<ProgressBar>);
+
+impl TrainObserver for Bar {
+    fn start(&mut self, step: u64, total: u64) {
+        if let Some(b) = &self.0 {
+            b.set_length(total);
+            b.set_position(step);
+            b.reset_eta();
+        }
+    }
+    fn progress(&mut self, p: &Progress) {
+        if let Some(b) = &self.0 {
+            b.set_position(p.step);
+            b.set_message(format!(
+                "{:.1} steps/s | return {:.2} | success {:.2} | explore {:.2}{}",
+                p.steps_per_s,
+                p.recent_return,
+                p.recent_success,
+                p.explore_fraction,
+                p.last_eval_success
+                    .map(|s| format!(" | eval {s:.2}"))
+                    .unwrap_or_default()
+            ));
+        }
+    }
+    fn message(&mut self, m: &str) {
+        match &self.0 {
+            Some(b) => b.println(m),
+            None => eprintln!("{m}"),
+        }
+    }
+    fn finish(&mut self) {
+        if let Some(b) = &self.0 {
+            b.finish();
+        }
+    }
+}
+
+/// Runs `explorllm train`.
+pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
+    let config = ExperimentConfig::load(&args.config)?;
+    let out = args
+        .out
+        .unwrap_or_else(|| PathBuf::from("runs").join(&config.name));
+    let bar = (!args.quiet).then(|| {
+        let b = ProgressBar::new(config.train.total_steps);
+        b.set_style(
+            ProgressStyle::with_template("{bar:30} {pos}/{len} steps  ETA {eta}  {msg}")
+                .expect("a valid template"),
+        );
+        b
+    });
+    let registry = Registry::with_builtins();
+    let summary = train(
+        &config,
+        &registry,
+        &out,
+        &TrainOptions {
+            resume: args.resume,
+            stop_at: None,
+        },
+        &mut Bar(bar),
+    )?;
+    for r in &summary.final_eval {
+        print!("{}", r.markdown());
+    }
+    println!("{}", serde_json::to_string(&summary)?);
+    Ok(ExitCode::SUCCESS)
+}
