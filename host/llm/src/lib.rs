@@ -6,6 +6,7 @@
 //! - [`client`]: a blocking OpenAI-compatible chat client with retries.
 //! - [`cassette`]: record/replay files keyed by request hash.
 //! - [`llm`]: the record/replay front every prompt goes through.
+//! - [`language`]: the LLM command interpreter and long-horizon planner.
 //! - [`authored`]: the hand-written offline answers the shipped cassettes are made from.
 //! - [`prompts`]: the versioned templates of `prompts/`.
 //! - [`codegen`]: extract, screen, build to Wasm, repair.
@@ -18,6 +19,7 @@ pub mod cassette;
 pub mod chat;
 pub mod client;
 pub mod codegen;
+pub mod language;
 pub mod llm;
 pub mod prompts;
 pub mod select;
