@@ -1,0 +1,51 @@
+//! Our event files, read by TensorBoard's own reader (skipped, with a
+//! message, when `tensorboard` is not importable in python3).
+
+use explorllm::tfevents::EventWriter;
+
+#[test]
+fn tensorboard_reads_our_scalars() -> anyhow::Result<()> {
+    let probe = std::process::Command::new("python3")
+        .args(["-c", "import tensorboard"])
+        .output();
+    if !probe.map(|o| o.status.success()).unwrap_or(false) {
+        eprintln!(
+            "skipped: python3 cannot import tensorboard (pip install tensorboard to run this check)"
+        );
+        return Ok(());
+    }
+    let t = tempfile::tempdir()?;
+    let mut w = EventWriter::create(t.path())?;
+    for step in [10u64, 20, 30] {
+        w.scalars(
+            step,
+            &[
+                ("train/recent_return", step as f32 / 10.0),
+                ("eval/success_rate", 0.5),
+            ],
+        )?;
+    }
+    w.flush()?;
+    let script = format!(
+        "from tensorboard.backend.event_processing.event_accumulator import EventAccumulator\n\
+         a = EventAccumulator({:?}); a.Reload()\n\
+         s = a.Scalars('train/recent_return')\n\
+         print(sorted(a.Tags()['scalars']), [(e.step, e.value) for e in s])\n",
+        t.path().display().to_string()
+    );
+    let out = std::process::Command::new("python3")
+        .args(["-c", &script])
+        .output()?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.contains("['eval/success_rate', 'train/recent_return']"),
+        "{text}"
+    );
+    assert!(text.contains("[(10, 1.0), (20, 2.0), (30, 3.0)]"), "{text}");
+    Ok(())
+}
