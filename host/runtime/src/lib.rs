@@ -33,6 +33,7 @@ mod output;
 pub mod plugins_build;
 mod sandbox;
 mod state;
+mod stderr;
 pub mod validate;
 
 pub use adapters::{WasmAlgorithm, WasmDetector, WasmExplorationPolicy, WasmSimBackend};

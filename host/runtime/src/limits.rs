@@ -41,9 +41,9 @@ pub struct SandboxLimits {
     /// Largest total of strings and lists one call may return, bytes.
     /// Default 8 MiB (20× the largest legitimate observation).
     pub max_output_bytes: usize,
-    /// Bytes of the guest's stderr kept per instance, to report a panic
-    /// message. Output past this is dropped and the writer is told the
-    /// stream is closed. Default 16 KiB.
+    /// Bytes of the guest's stderr kept per instance (the most recent
+    /// ones), to report a panic message. Older output is dropped; writing
+    /// never fails. Default 16 KiB.
     pub stderr_capture_bytes: usize,
 }
 

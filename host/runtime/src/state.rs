@@ -1,9 +1,9 @@
 //! The per-instance host state: an empty WASI context and the resource limiter.
 
 use crate::SandboxLimits;
+use crate::stderr::TailPipe;
 use wasmtime::ResourceLimiter;
 use wasmtime::component::ResourceTable;
-use wasmtime_wasi::p2::pipe::MemoryOutputPipe;
 use wasmtime_wasi::{WasiCtx, WasiCtxView, WasiView};
 
 /// Seed of the random streams a guest sees (`wasi:random/*`): fixed, so a
@@ -46,7 +46,7 @@ impl rand_core::TryRng for SplitMix64 {
 pub(crate) struct HostState {
     wasi: WasiCtx,
     table: ResourceTable,
-    stderr: MemoryOutputPipe,
+    stderr: TailPipe,
     max_memory_bytes: usize,
     max_table_elements: usize,
     max_instances: usize,
@@ -56,7 +56,7 @@ pub(crate) struct HostState {
 
 impl HostState {
     pub(crate) fn new(limits: &SandboxLimits) -> Self {
-        let stderr = MemoryOutputPipe::new(limits.stderr_capture_bytes);
+        let stderr = TailPipe::new(limits.stderr_capture_bytes);
         // No environment, arguments, preopens or network; stdin closed and
         // stdout discarded (the builder's defaults), stderr captured. Random
         // numbers are a fixed stream: every fresh instance sees the same ones.

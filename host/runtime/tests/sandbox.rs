@@ -214,3 +214,14 @@ fn randomness_is_granted_but_fixed_so_plugins_stay_deterministic() {
     let b = choices(&PluginHost::new(quick()).unwrap());
     assert_eq!(a, b, "two fresh instances see the same random seed");
 }
+
+#[test]
+fn logging_never_stops_a_plugin() {
+    let host = PluginHost::new(quick()).unwrap();
+    let mut p = policy(&host, "fixture-chatty");
+    let state = sample_policy_state();
+    for _ in 0..3 {
+        assert_eq!(p.high_level(&state).unwrap().object, 0);
+    }
+    assert_eq!(p.instantiations(), 1, "no call trapped");
+}
