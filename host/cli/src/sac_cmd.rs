@@ -1,12 +1,62 @@
-//! `explorllm bench sac`.
-// Scaffolding: the SAC work replaces this file.
+//! `explorllm bench sac`: SAC gradient updates of the full paper network
+//! (attention encoder, twin critics, target, batch 256) on random data of
+//! the real shapes.
 
 use std::process::ExitCode;
 
 /// Arguments of `explorllm bench sac`.
 #[derive(clap::Args, Debug)]
-pub struct BenchSacArgs {}
+pub struct BenchSacArgs {
+    /// Minibatch size (the paper's authors: 256).
+    #[arg(long, default_value_t = 256)]
+    batch: usize,
+    /// Gradient updates to time.
+    #[arg(long, default_value_t = 50)]
+    updates: usize,
+    /// Untimed updates first (allocations, caches).
+    #[arg(long, default_value_t = 3)]
+    warmup: usize,
+    /// Random transitions in the replay buffer.
+    #[arg(long, default_value_t = 1000)]
+    fill: usize,
+    /// Worker threads (0 = one per core).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Seed of the random data and the networks.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Print only the JSON line.
+    #[arg(long)]
+    json: bool,
+}
 
-pub fn bench_sac(_args: BenchSacArgs) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("`bench sac` is not built yet")
+/// Runs the benchmark; the last line printed is one JSON object.
+pub fn bench_sac(args: BenchSacArgs) -> anyhow::Result<ExitCode> {
+    anyhow::ensure!(args.batch > 0, "--batch must be at least 1");
+    anyhow::ensure!(args.updates > 0, "--updates must be at least 1");
+    let r = explorllm_rl::bench::run_with_threads(
+        args.threads,
+        args.batch,
+        args.updates,
+        args.warmup,
+        args.fill.max(args.batch),
+        args.seed,
+    )?;
+    if !args.json {
+        println!(
+            "SAC updates, paper network, batch {}: {:.2} updates/s ({:.1} ms each) on {} threads",
+            r.batch, r.updates_per_s, r.ms_per_update, r.threads
+        );
+    }
+    println!(
+        "{}",
+        serde_json::json!({
+            "updates_per_s": r.updates_per_s,
+            "ms_per_update": r.ms_per_update,
+            "threads": r.threads,
+            "batch": r.batch,
+            "updates": r.updates,
+        })
+    );
+    Ok(ExitCode::SUCCESS)
 }

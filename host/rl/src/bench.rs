@@ -47,6 +47,22 @@ pub struct BenchResult {
     pub updates: usize,
 }
 
+/// [`run`] inside a fresh rayon pool of `threads` threads (0 = rayon's default).
+pub fn run_with_threads(
+    threads: usize,
+    batch: usize,
+    updates: usize,
+    warmup: usize,
+    fill: usize,
+    seed: u64,
+) -> Result<BenchResult, RlError> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| RlError::Config(format!("cannot start {threads} threads: {e}")))?;
+    pool.install(|| run(batch, updates, warmup, fill, seed))
+}
+
 /// Fills a buffer with `fill` random transitions (10-step episodes), runs
 /// `warmup` untimed updates, then times `updates` updates. Run it inside
 /// the rayon pool whose size should be reported.

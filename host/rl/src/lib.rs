@@ -18,6 +18,7 @@ pub mod network;
 pub mod obs;
 pub mod params;
 pub mod sac;
+pub mod tasks;
 
 pub use config::{PolicyKind, SacConfig};
 pub use error::RlError;

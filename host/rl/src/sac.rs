@@ -62,12 +62,17 @@ pub struct Sac {
 }
 
 /// Squashed sample: action `tanh(u)` and `log π(a|s)` with the tanh correction.
-struct Squashed {
-    action: Tensor,
-    log_prob: Tensor,
+#[derive(Debug, Clone)]
+pub struct Squashed {
+    /// `tanh(μ + σε)`, `[batch, action_dim]`.
+    pub action: Tensor,
+    /// `Σ log N(u; μ, σ) − Σ log(1 − tanh(u)² + 1e-6)`, `[batch, 1]` (SB3's
+    /// `SquashedDiagGaussianDistribution.log_prob`).
+    pub log_prob: Tensor,
 }
 
-fn squash(mu: &Tensor, log_std: &Tensor, noise: &Tensor) -> candle_core::Result<Squashed> {
+/// Reparameterised sample of SB3's squashed diagonal Gaussian from noise `ε`.
+pub fn squash(mu: &Tensor, log_std: &Tensor, noise: &Tensor) -> candle_core::Result<Squashed> {
     // u = μ + σ·ε; log N(u; μ, σ) = −ε²/2 − log σ − log √(2π) (its gradient
     // w.r.t. μ and σ through u cancels, as in PyTorch's rsample + log_prob).
     let u = (mu + log_std.exp()?.mul(noise)?)?;
@@ -497,6 +502,21 @@ impl Sac {
             *dst = src;
         }
         Ok(())
+    }
+
+    /// Actor parameters, in order.
+    pub fn actor_parameters(&self) -> &ParamSet {
+        &self.actor_params
+    }
+
+    /// Critic parameters, in order.
+    pub fn critic_parameters(&self) -> &ParamSet {
+        &self.critic_params
+    }
+
+    /// Target-critic parameters, in the critic's order.
+    pub fn target_parameters(&self) -> &ParamSet {
+        &self.target_params
     }
 
     /// The kernel path in use.

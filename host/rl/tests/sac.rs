@@ -1,0 +1,372 @@
+//! SAC behaviour: squashing and its log-probability, the target update,
+//! the direction of entropy tuning, checkpoints and exact resume, replay
+//! buffer memory, and that it learns a small task.
+
+use anyhow::Result;
+use candle_core::{Device, Tensor};
+use explorllm_api::{ACTION_DIM, Algorithm, Transition};
+use explorllm_rl::bench::random_observation;
+use explorllm_rl::buffer::{ObsLayout, ObsRecord, ReplayBuffer};
+use explorllm_rl::obs::{attention_layout, record_from_agent};
+use explorllm_rl::sac::squash;
+use explorllm_rl::tasks::{self, PointReach, VecEnv};
+use explorllm_rl::{PolicyKind, Sac, SacConfig, checkpoint};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+#[test]
+fn squashing_and_log_prob_match_change_of_variables() -> Result<()> {
+    let dev = &Device::Cpu;
+    let mu = [0.3f32, -1.2, 2.5];
+    let log_std = [-0.5f32, 0.2, -1.0];
+    let eps = [0.7f32, -0.4, 1.3];
+    let s = squash(
+        &Tensor::new(&[mu], dev)?,
+        &Tensor::new(&[log_std], dev)?,
+        &Tensor::new(&[eps], dev)?,
+    )?;
+    let a = s.action.flatten_all()?.to_vec1::<f32>()?;
+    let lp = s.log_prob.flatten_all()?.to_vec1::<f32>()?[0];
+    let mut want = 0.0f64;
+    for i in 0..3 {
+        let sd = f64::from(log_std[i]).exp();
+        let u = f64::from(mu[i]) + sd * f64::from(eps[i]);
+        assert!(
+            (f64::from(a[i]) - u.tanh()).abs() < 1e-6,
+            "action {i} is not tanh(mu + sigma eps)"
+        );
+        // Density of u under N(mu, sd), divided by |da/du| = 1 - tanh(u)^2.
+        let log_n = -0.5 * ((u - f64::from(mu[i])) / sd).powi(2)
+            - sd.ln()
+            - 0.5 * (2.0 * std::f64::consts::PI).ln();
+        want += log_n - (1.0 - u.tanh().powi(2) + 1e-6).ln();
+    }
+    assert!(
+        (f64::from(lp) - want).abs() < 1e-4,
+        "log prob {lp}, change of variables gives {want}"
+    );
+    // Squashed actions stay inside the box even for huge pre-activations.
+    let s = squash(
+        &Tensor::new(&[[50.0f32]], dev)?,
+        &Tensor::new(&[[2.0f32]], dev)?,
+        &Tensor::new(&[[3.0f32]], dev)?,
+    )?;
+    let a = s.action.flatten_all()?.to_vec1::<f32>()?[0];
+    assert!(a <= 1.0 && s.log_prob.flatten_all()?.to_vec1::<f32>()?[0].is_finite());
+    Ok(())
+}
+
+fn vector_sac(cfg: SacConfig, seed: u64, transitions: usize) -> Result<Sac> {
+    let mut sac = Sac::new(cfg, seed)?;
+    let mut env = PointReach::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut o = env.reset(&mut rng);
+    for _ in 0..transitions {
+        let a: Vec<f32> = (0..2).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let (n, r, term, trunc) = env.step(&a);
+        sac.observe_vector(&o, &a, r, &n, term)?;
+        o = if term || trunc {
+            env.reset(&mut rng)
+        } else {
+            n
+        };
+    }
+    Ok(sac)
+}
+
+#[test]
+fn polyak_update_moves_the_target_by_tau() -> Result<()> {
+    let cfg = tasks::point_reach_config();
+    let tau = cfg.tau as f32;
+    let mut sac = vector_sac(cfg, 3, 100)?;
+    // Before any update the target is an exact copy of the critic.
+    for ((_, c), (_, t)) in sac
+        .critic_parameters()
+        .entries()
+        .iter()
+        .zip(sac.target_parameters().entries())
+    {
+        assert_eq!(
+            c.as_tensor().flatten_all()?.to_vec1::<f32>()?,
+            t.as_tensor().flatten_all()?.to_vec1::<f32>()?
+        );
+    }
+    sac.train(1)?;
+    let before: Vec<Vec<f32>> = sac
+        .target_parameters()
+        .entries()
+        .iter()
+        .map(|(_, v)| v.as_tensor().flatten_all().unwrap().to_vec1().unwrap())
+        .collect();
+    let critic: Vec<Vec<f32>> = sac
+        .critic_parameters()
+        .entries()
+        .iter()
+        .map(|(_, v)| v.as_tensor().flatten_all().unwrap().to_vec1().unwrap())
+        .collect();
+    sac.polyak_update()?;
+    for (i, (_, t)) in sac.target_parameters().entries().iter().enumerate() {
+        let after = t.as_tensor().flatten_all()?.to_vec1::<f32>()?;
+        for j in 0..after.len() {
+            let want = before[i][j] * (1.0 - tau) + critic[i][j] * tau;
+            assert!((after[j] - want).abs() <= 1e-7 * want.abs().max(1.0));
+        }
+    }
+    // And the critic did move away from the target during the update.
+    let moved = critic.iter().zip(&before).any(|(c, b)| c != b);
+    assert!(moved, "a training step changed nothing in the critic");
+    Ok(())
+}
+
+#[test]
+fn entropy_coefficient_moves_towards_the_target_entropy() -> Result<()> {
+    // Unreachably high target entropy: alpha must grow. Unreachably low: shrink.
+    for (target, grows) in [(50.0, true), (-50.0, false)] {
+        let cfg = SacConfig {
+            target_entropy: Some(target),
+            ..tasks::point_reach_config()
+        };
+        let mut sac = vector_sac(cfg, 4, 300)?;
+        let a0 = sac.ent_coef();
+        sac.train(20)?;
+        let a1 = sac.ent_coef();
+        assert_eq!(
+            a1 > a0,
+            grows,
+            "target entropy {target}: alpha went from {a0} to {a1}"
+        );
+    }
+    Ok(())
+}
+
+fn attention_cfg() -> SacConfig {
+    SacConfig {
+        policy: PolicyKind::Attention { objects: 6 },
+        batch_size: 8,
+        buffer_size: 64,
+        learning_starts: 0,
+        ..SacConfig::default()
+    }
+}
+
+fn fill_attention(sac: &mut Sac, n: usize, seed: u64) -> Result<()> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut o = random_observation(&mut rng, 6);
+    for i in 0..n {
+        let next = random_observation(&mut rng, 6);
+        sac.observe(&Transition {
+            observation: o.clone(),
+            action: (0..ACTION_DIM)
+                .map(|_| rng.random_range(-1.0..1.0))
+                .collect(),
+            reward: rng.random_range(-0.3..1.0),
+            next_observation: next.clone(),
+            terminated: i % 5 == 4,
+            truncated: false,
+        })?;
+        o = if i % 5 == 4 {
+            random_observation(&mut rng, 6)
+        } else {
+            next
+        };
+    }
+    Ok(())
+}
+
+fn metric_bits(m: &[explorllm_api::Metric]) -> Vec<(String, u64)> {
+    m.iter()
+        .map(|m| (m.name.clone(), m.value.to_bits()))
+        .collect()
+}
+
+#[test]
+fn resume_from_checkpoint_equals_an_uninterrupted_run() -> Result<()> {
+    let mut a = Sac::new(attention_cfg(), 11)?;
+    fill_attention(&mut a, 20, 1)?;
+    a.train(2)?;
+    let state = a.save_state()?;
+    let dir = tempfile::tempdir()?;
+    checkpoint::save(&a, dir.path())?;
+
+    // Uninterrupted: more data, more updates, an action.
+    let mut rng = ChaCha8Rng::seed_from_u64(99);
+    let probe = random_observation(&mut rng, 6);
+    let go_on = |s: &mut Sac| -> Result<(Vec<(String, u64)>, Vec<f32>, Vec<f32>)> {
+        fill_attention(s, 6, 2)?;
+        let m = s.train(2)?;
+        let det = s.act(&probe, true)?;
+        let sto = s.act(&probe, false)?;
+        Ok((metric_bits(&m), det, sto))
+    };
+    let want = go_on(&mut a)?;
+
+    // From the in-memory state, into a learner built with another seed.
+    let mut b = Sac::new(attention_cfg(), 12)?;
+    b.load_state(&state)?;
+    assert_eq!(go_on(&mut b)?, want, "resume from save_state differs");
+
+    // From the checkpoint directory.
+    let mut c = checkpoint::open(dir.path())?;
+    assert_eq!(
+        go_on(&mut c)?,
+        want,
+        "resume from the checkpoint directory differs"
+    );
+    Ok(())
+}
+
+#[test]
+fn corrupt_or_mismatched_checkpoints_are_refused_clearly() -> Result<()> {
+    let mut a = Sac::new(attention_cfg(), 5)?;
+    fill_attention(&mut a, 10, 3)?;
+    let dir = tempfile::tempdir()?;
+    checkpoint::save(&a, dir.path())?;
+
+    // Another configuration.
+    let mut other = Sac::new(
+        SacConfig {
+            batch_size: 16,
+            ..attention_cfg()
+        },
+        5,
+    )?;
+    let e = checkpoint::load(&mut other, dir.path())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("another configuration") && e.contains("batch_size"),
+        "{e}"
+    );
+
+    // A flipped byte in the arrays.
+    let f = dir.path().join(checkpoint::TENSORS_FILE);
+    let mut bytes = std::fs::read(&f)?;
+    let k = bytes.len() / 2;
+    bytes[k] ^= 0x55;
+    std::fs::write(&f, &bytes)?;
+    let mut fresh = Sac::new(attention_cfg(), 5)?;
+    let e = checkpoint::load(&mut fresh, dir.path())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("corrupt"), "{e}");
+
+    // Garbage and truncated in-memory states.
+    assert!(
+        fresh
+            .load_state(b"not a state")
+            .unwrap_err()
+            .to_string()
+            .contains("magic")
+    );
+    let state = a.save_state()?;
+    assert!(fresh.load_state(&state[..state.len() / 3]).is_err());
+    // A refused load leaves the learner usable.
+    fill_attention(&mut fresh, 10, 4)?;
+    fresh.train(1)?;
+    Ok(())
+}
+
+#[test]
+fn replay_buffer_stores_a_transition_in_under_20_kb() -> Result<()> {
+    let layout = attention_layout(6);
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    for (episode_len, limit) in [
+        (usize::MAX, 20 * 1024),
+        (10, 2 * 1024 * 1024 * 1024 / 100_000),
+    ] {
+        let mut buf = ReplayBuffer::new(layout, ACTION_DIM, 500);
+        let mut o = record_from_agent(&random_observation(&mut rng, 6), 6)?;
+        for i in 0..500 {
+            let next = record_from_agent(&random_observation(&mut rng, 6), 6)?;
+            let end = (i + 1) % episode_len == 0;
+            buf.push(&o, &[0.0; ACTION_DIM], 0.0, &next, end)?;
+            o = if end {
+                record_from_agent(&random_observation(&mut rng, 6), 6)?
+            } else {
+                next
+            };
+        }
+        let per = buf.bytes_used() / buf.len();
+        println!("episode length {episode_len}: {per} bytes per transition");
+        assert!(
+            per <= limit,
+            "{per} bytes per transition with {episode_len}-step episodes, limit {limit}"
+        );
+    }
+    Ok(())
+}
+
+#[test]
+fn replay_buffer_keeps_pairs_right_across_eviction_and_samples_by_seed() -> Result<()> {
+    let layout = ObsLayout {
+        crop_bytes: 0,
+        floats: 1,
+    };
+    let mut buf = ReplayBuffer::new(layout, 1, 30);
+    let rec = |v: f32| ObsRecord {
+        crops: vec![],
+        floats: vec![v],
+    };
+    let mut t = 0.0f32;
+    for i in 0..200 {
+        // Episodes of 7 steps; next = obs + 1; a new episode starts at obs + 1000.
+        let end = i % 7 == 6;
+        buf.push(&rec(t), &[t], 0.0, &rec(t + 1.0), end)?;
+        t = if end { t + 1000.0 } else { t + 1.0 };
+    }
+    assert!(buf.len() <= 30);
+    let mut r1 = ChaCha8Rng::seed_from_u64(7);
+    let mut r2 = ChaCha8Rng::seed_from_u64(7);
+    let s = buf.sample(100, &mut r1)?;
+    let s2 = buf.sample(100, &mut r2)?;
+    assert_eq!(s.obs_floats, s2.obs_floats);
+    for k in 0..100 {
+        assert_eq!(
+            s.next_floats[k],
+            s.obs_floats[k] + 1.0,
+            "next observation does not follow its observation"
+        );
+        assert_eq!(
+            s.actions[k], s.obs_floats[k],
+            "action belongs to another transition"
+        );
+    }
+    // Only the newest transitions survive: the oldest stored obs is recent.
+    let min = s.obs_floats.iter().cloned().fold(f32::INFINITY, f32::min);
+    assert!(
+        min > t - 30.0 * 1000.0 / 6.0,
+        "an evicted transition was sampled ({min})"
+    );
+    Ok(())
+}
+
+/// The learner solves the 2-D point reach within 3 000 environment steps:
+/// the deterministic policy ends within reach distance of the goal.
+#[test]
+fn learns_point_reach_within_3000_steps() -> Result<()> {
+    let mut sac = Sac::new(tasks::point_reach_config(), 0)?;
+    let mut env = PointReach::default();
+    let before = tasks::evaluate(&mut sac, &mut env, 10, 500)?;
+    tasks::train(&mut sac, &mut env, 3000, 0, 1)?;
+    let after = tasks::evaluate(&mut sac, &mut env, 10, 500)?;
+    // Final distance on fresh episodes.
+    let mut reached = 0;
+    for e in 0..10 {
+        let mut rng = ChaCha8Rng::seed_from_u64(700 + e);
+        let mut o = env.reset(&mut rng);
+        for _ in 0..PointReach::STEPS {
+            let a = sac.act_vector(&o, true)?;
+            o = env.step(&a).0;
+        }
+        if env.distance() < PointReach::SUCCESS_DIST {
+            reached += 1;
+        }
+    }
+    println!("point reach: return {before:.2} -> {after:.2}, reached {reached}/10");
+    assert!(
+        after > -8.0 && after > before + 4.0,
+        "return {before:.2} -> {after:.2}"
+    );
+    assert!(reached >= 8, "reached the goal in {reached}/10 episodes");
+    Ok(())
+}
