@@ -65,8 +65,8 @@ impl VecEnv for PointReach {
         self.obs()
     }
     fn step(&mut self, a: &[f32]) -> (Vec<f32>, f32, bool, bool) {
-        for i in 0..2 {
-            self.pos[i] = (self.pos[i] + 0.1 * a[i].clamp(-1.0, 1.0)).clamp(-1.0, 1.0);
+        for (p, a) in self.pos.iter_mut().zip(a) {
+            *p = (*p + 0.1 * a.clamp(-1.0, 1.0)).clamp(-1.0, 1.0);
         }
         self.t += 1;
         (self.obs(), -self.distance(), false, self.t >= Self::STEPS)
