@@ -31,7 +31,9 @@ pub enum BuildError {
 
 /// The `plugins/` workspace of this checkout.
 pub fn plugins_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../plugins")
+    // This crate is host/runtime: two levels below the repository root.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).ancestors().nth(2);
+    root.unwrap_or(Path::new(".")).join("plugins")
 }
 
 /// Where the built components are: `plugins/target/wasm32-wasip2/release`.
