@@ -173,6 +173,9 @@ fn fill_attention(sac: &mut Sac, n: usize, seed: u64) -> Result<()> {
     Ok(())
 }
 
+/// Metrics (as bits), a deterministic and a stochastic action.
+type RunTail = (Vec<(String, u64)>, Vec<f32>, Vec<f32>);
+
 fn metric_bits(m: &[explorllm_api::Metric]) -> Vec<(String, u64)> {
     m.iter()
         .map(|m| (m.name.clone(), m.value.to_bits()))
@@ -191,7 +194,7 @@ fn resume_from_checkpoint_equals_an_uninterrupted_run() -> Result<()> {
     // Uninterrupted: more data, more updates, an action.
     let mut rng = ChaCha8Rng::seed_from_u64(99);
     let probe = random_observation(&mut rng, 6);
-    let go_on = |s: &mut Sac| -> Result<(Vec<(String, u64)>, Vec<f32>, Vec<f32>)> {
+    let go_on = |s: &mut Sac| -> Result<RunTail> {
         fill_attention(s, 6, 2)?;
         let m = s.train(2)?;
         let det = s.act(&probe, true)?;
