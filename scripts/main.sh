@@ -7,9 +7,9 @@ cd "$(dirname "$0")/.."
 scripts/setup.sh
 echo "== building the Wasm plugins (plugins/, target wasm32-wasip2)"
 CARGO_TARGET_DIR=plugins/target cargo build --manifest-path plugins/Cargo.toml --target wasm32-wasip2 --release
-echo "== building the CLI"
-cargo build --release -p explorllm-cli
-bin="$CARGO_TARGET_DIR/release/explorllm"
+echo "== building the CLI (dev profile: dependencies are optimised there too)"
+cargo build -p explorllm-cli
+bin="$CARGO_TARGET_DIR/debug/explorllm"
 wasm=plugins/target/wasm32-wasip2/release
 for p in sim_grid detector_colour policy_scripted algorithm_random; do
     echo "== explorllm plugins check $wasm/$p.wasm"
@@ -17,3 +17,5 @@ for p in sim_grid detector_colour policy_scripted algorithm_random; do
 done
 echo "== explorllm plugins list"
 "$bin" plugins list
+echo "== explorllm bench plugin (dev profile; report figures from a --release build)"
+"$bin" bench plugin
