@@ -105,16 +105,20 @@ pub struct GenerateArgs {
     /// Detector plugin for the evaluation.
     #[arg(long, default_value = DEFAULT_DETECTOR)]
     pub detector: String,
-    /// Gaussian noise on detected centres, pixels (ground-truth detector).
-    /// Default 2 px: the accuracy asked of the evaluation-time pixel detector.
-    #[arg(long, default_value_t = 2.0)]
-    pub detector_noise_px: f64,
+    /// Observation builder and action mapping of the evaluation.
+    #[arg(long, default_value = "builtin:default")]
+    pub perception: String,
+    /// Settings of the evaluation detector, as TOML text (e.g.
+    /// `sigma_px = 7.0` for `builtin:ground-truth`).
+    #[arg(long, default_value = "")]
+    pub detector_settings: String,
 }
 
 /// The simulator of the evaluation by default.
 const DEFAULT_SIM: &str = "builtin:rapier-tabletop";
-/// The detector of the evaluation by default.
-const DEFAULT_DETECTOR: &str = "builtin:toy-ground-truth";
+/// The detector of the evaluation by default: the pixel detector, which
+/// sees only the image, as ViLD did in the paper's evaluation.
+const DEFAULT_DETECTOR: &str = "builtin:pixel";
 
 fn repo_root(arg: &Option<PathBuf>) -> PathBuf {
     arg.clone()
@@ -279,11 +283,7 @@ fn generate(args: GenerateArgs) -> anyhow::Result<ExitCode> {
 
     // Evaluation: every built candidate on the same episodes.
     let mut registry = Registry::with_builtins();
-    registry.add_sim("rapier-tabletop", || {
-        explorllm_sim::RapierTabletop::new()
-            .map(|s| Box::new(s) as Box<dyn explorllm_api::SimBackend>)
-            .map_err(|e| explorllm_api::PluginError::Host(e.to_string()))
-    });
+    explorllm::builtins::register(&mut registry);
     let sim = PluginSpec::parse(&args.sim).map_err(anyhow::Error::msg)?;
     let detector = PluginSpec::parse(&args.detector).map_err(anyhow::Error::msg)?;
     let task_cfg = TaskConfig {
@@ -297,16 +297,11 @@ fn generate(args: GenerateArgs) -> anyhow::Result<ExitCode> {
         }),
     };
     let sim_box = registry.sim(&sim, "")?;
-    let perception = registry.perception(&PluginSpec::Builtin("basic".into()), "")?;
-    let det_settings = if args.detector == DEFAULT_DETECTOR {
-        format!(
-            "noise_px = {:?}\nseed = {}\n",
-            args.detector_noise_px, args.eval_seed
-        )
-    } else {
-        String::new()
-    };
-    let det_box = registry.detector(&detector, &det_settings)?;
+    let perception = registry.perception(
+        &PluginSpec::parse(&args.perception).map_err(anyhow::Error::msg)?,
+        "",
+    )?;
+    let det_box = registry.detector(&detector, &args.detector_settings)?;
     let mut env = explorllm::env::Env::new(sim_box, det_box, None, perception, task_cfg.clone());
     let spec = EvalSpec {
         task: task_cfg,
