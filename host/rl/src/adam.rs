@@ -2,8 +2,8 @@
 //! AMSGrad), over the parameters of one [`ParamSet`]. The moments are plain
 //! vectors so that checkpoints can store them.
 
+use crate::heads::Grads;
 use crate::params::ParamSet;
-use candle_core::backprop::GradStore;
 use candle_core::{Result, Tensor};
 
 /// Adam state for one optimiser group.
@@ -47,7 +47,7 @@ impl Adam {
     /// One step: `m ← β₁m + (1−β₁)g`, `v ← β₂v + (1−β₂)g²`,
     /// `p ← p − (lr / (1−β₁ᵗ)) · m / (√v / √(1−β₂ᵗ) + ε)`. Parameters
     /// without a gradient are skipped, as PyTorch skips `grad is None`.
-    pub fn step(&mut self, params: &ParamSet, grads: &GradStore) -> Result<()> {
+    pub fn step(&mut self, params: &ParamSet, grads: &Grads) -> Result<()> {
         self.t += 1;
         let bc1 = 1.0 - self.beta1.powi(self.t as i32);
         let bc2 = 1.0 - self.beta2.powi(self.t as i32);
@@ -55,10 +55,9 @@ impl Adam {
         let bc2_sqrt = bc2.sqrt() as f32;
         let (b1, b2, eps) = (self.beta1 as f32, self.beta2 as f32, self.eps as f32);
         for (i, (_, var)) in params.entries().iter().enumerate() {
-            let Some(g) = grads.get(var.as_tensor()) else {
+            let Some(g) = grads.get(&var.as_tensor().id()) else {
                 continue;
             };
-            let g = g.flatten_all()?.to_vec1::<f32>()?;
             let mut p = var.as_tensor().flatten_all()?.to_vec1::<f32>()?;
             let (m, v) = (&mut self.m[i], &mut self.v[i]);
             for j in 0..p.len() {

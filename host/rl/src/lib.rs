@@ -13,6 +13,7 @@ pub mod buffer;
 pub mod checkpoint;
 pub mod config;
 pub mod error;
+pub mod heads;
 pub mod kernels;
 pub mod network;
 pub mod obs;

@@ -10,6 +10,7 @@
 //! scaled by `1/√18`), then `Linear(6·18→6·18)+ReLU` and `Linear(→32)+ReLU`.
 //! Absent objects (present flag 0) are masked out as attention keys.
 
+use crate::heads::{DenseMlp, Grads, Tape};
 use crate::kernels::{self, BnStats, KernelPath, geometry};
 use crate::params::Init;
 use candle_core::{D, Result, Tensor, Var};
@@ -82,38 +83,6 @@ impl Linear {
             Some(b) => y.broadcast_add(b),
             None => Ok(y),
         }
-    }
-}
-
-/// A multilayer perceptron with ReLU after every hidden layer (SB3's `create_mlp`).
-#[derive(Debug, Clone)]
-pub struct Mlp {
-    layers: Vec<Linear>,
-    relu_last: bool,
-}
-
-impl Mlp {
-    /// Layers `dims[0] → dims[1] → …`; `relu_last` also puts a ReLU after the last.
-    pub fn new(init: &mut Init, name: &str, dims: &[usize], relu_last: bool) -> Result<Self> {
-        let layers = dims
-            .windows(2)
-            .enumerate()
-            .map(|(i, w)| Linear::new(init, &format!("{name}.{i}"), w[0], w[1], true))
-            .collect::<Result<_>>()?;
-        Ok(Mlp { layers, relu_last })
-    }
-
-    /// Applies the MLP to `[rows, dims[0]]`.
-    pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        let mut h = x.clone();
-        let n = self.layers.len();
-        for (i, l) in self.layers.iter().enumerate() {
-            h = l.forward(&h)?;
-            if i + 1 < n || self.relu_last {
-                h = h.relu()?;
-            }
-        }
-        Ok(h)
     }
 }
 
@@ -293,15 +262,28 @@ impl EncoderSpec {
 pub struct Actor {
     /// The actor's own encoder.
     pub encoder: Encoder,
-    latent: Mlp,
-    mu: Linear,
-    log_std: Linear,
+    latent: DenseMlp,
+    mu: DenseMlp,
+    log_std: DenseMlp,
+    action_dim: usize,
 }
 
 /// SB3's `LOG_STD_MIN`.
-pub const LOG_STD_MIN: f64 = -20.0;
+pub const LOG_STD_MIN: f32 = -20.0;
 /// SB3's `LOG_STD_MAX`.
-pub const LOG_STD_MAX: f64 = 2.0;
+pub const LOG_STD_MAX: f32 = 2.0;
+
+/// The actor head's forward pass, kept for its backward pass.
+#[derive(Debug, Clone)]
+pub struct ActorTape {
+    /// Mean of the pre-squash Gaussian, `[rows, action_dim]`.
+    pub mu: Vec<f32>,
+    /// Log-std before the clamp, `[rows, action_dim]`.
+    pub log_std_raw: Vec<f32>,
+    latent: Tape,
+    mu_tape: Tape,
+    log_std_tape: Tape,
+}
 
 impl Actor {
     /// Builds the actor; parameters go to `init`'s set under its prefix.
@@ -315,23 +297,58 @@ impl Actor {
         let encoder = spec.build(init, path)?;
         let mut dims = vec![encoder.features()];
         dims.extend_from_slice(net_arch);
-        let latent = Mlp::new(init, "latent_pi", &dims, true)?;
-        let last = *dims.last().expect("dims has the input width");
+        let latent = DenseMlp::new(init, "latent_pi", &dims, true)?;
+        let last = latent.out_dim();
         Ok(Actor {
             encoder,
             latent,
-            mu: Linear::new(init, "mu", last, action_dim, true)?,
-            log_std: Linear::new(init, "log_std", last, action_dim, true)?,
+            mu: DenseMlp::new(init, "mu", &[last, action_dim], false)?,
+            log_std: DenseMlp::new(init, "log_std", &[last, action_dim], false)?,
+            action_dim,
         })
     }
 
-    /// Mean and clamped log-std of the pre-squash Gaussian, each `[batch, action_dim]`.
-    pub fn forward(&mut self, obs: &ObsBatch, mode: Mode) -> Result<(Tensor, Tensor)> {
-        let f = self.encoder.forward(obs, mode)?;
-        let h = self.latent.forward(&f)?;
-        let mu = self.mu.forward(&h)?;
-        let log_std = self.log_std.forward(&h)?.clamp(LOG_STD_MIN, LOG_STD_MAX)?;
-        Ok((mu, log_std))
+    /// Encoder features `[rows, features]` (tracked by candle in [`Mode::Train`]).
+    pub fn features(&mut self, obs: &ObsBatch, mode: Mode) -> Result<Tensor> {
+        self.encoder.forward(obs, mode)
+    }
+
+    /// The head on plain features: mean and raw log-std.
+    pub fn head(&self, features: &Tensor) -> Result<ActorTape> {
+        let rows = features.dim(0)?;
+        let (h, latent) = self.latent.forward(features)?;
+        let ht = Tensor::from_vec(h, (rows, self.latent.out_dim()), features.device())?;
+        let (mu, mu_tape) = self.mu.forward(&ht)?;
+        let (log_std_raw, log_std_tape) = self.log_std.forward(&ht)?;
+        Ok(ActorTape {
+            mu,
+            log_std_raw,
+            latent,
+            mu_tape,
+            log_std_tape,
+        })
+    }
+
+    /// Backward through the head from `∂L/∂μ` and `∂L/∂log σ` (raw, before
+    /// the clamp); returns `∂L/∂features`.
+    pub fn head_backward(
+        &self,
+        tape: &ActorTape,
+        dmu: Vec<f32>,
+        dlog_std_raw: Vec<f32>,
+        grads: &mut Grads,
+    ) -> Result<Vec<f32>> {
+        let a = self.mu.backward(&tape.mu_tape, dmu, grads)?;
+        let b = self
+            .log_std
+            .backward(&tape.log_std_tape, dlog_std_raw, grads)?;
+        let dh: Vec<f32> = a.iter().zip(&b).map(|(x, y)| x + y).collect();
+        self.latent.backward(&tape.latent, dh, grads)
+    }
+
+    /// Action dimension.
+    pub fn action_dim(&self) -> usize {
+        self.action_dim
     }
 }
 
@@ -340,7 +357,7 @@ impl Actor {
 pub struct Critic {
     /// The critic's encoder (shared by both Q heads).
     pub encoder: Encoder,
-    q: [Mlp; 2],
+    q: [DenseMlp; 2],
 }
 
 impl Critic {
@@ -356,8 +373,8 @@ impl Critic {
         let mut dims = vec![encoder.features() + action_dim];
         dims.extend_from_slice(net_arch);
         dims.push(1);
-        let q0 = Mlp::new(init, "qf0", &dims, false)?;
-        let q1 = Mlp::new(init, "qf1", &dims, false)?;
+        let q0 = DenseMlp::new(init, "qf0", &dims, false)?;
+        let q1 = DenseMlp::new(init, "qf1", &dims, false)?;
         Ok(Critic {
             encoder,
             q: [q0, q1],
@@ -369,9 +386,19 @@ impl Critic {
         self.encoder.forward(obs, mode)
     }
 
-    /// Both Q values `[batch, 1]` from features and actions.
-    pub fn q_values(&self, features: &Tensor, actions: &Tensor) -> Result<[Tensor; 2]> {
-        let x = Tensor::cat(&[features, actions], 1)?;
-        Ok([self.q[0].forward(&x)?, self.q[1].forward(&x)?])
+    /// Both Q values (`[rows]` each) of `x = features ‖ action`, with tapes.
+    pub fn q_values(&self, x: &Tensor) -> Result<[(Vec<f32>, Tape); 2]> {
+        Ok([self.q[0].forward(x)?, self.q[1].forward(x)?])
+    }
+
+    /// Backward through Q head `i` from `∂L/∂Qᵢ`; returns `∂L/∂x`.
+    pub fn q_backward(
+        &self,
+        i: usize,
+        tape: &Tape,
+        dq: Vec<f32>,
+        grads: &mut Grads,
+    ) -> Result<Vec<f32>> {
+        self.q[i].backward(tape, dq, grads)
     }
 }

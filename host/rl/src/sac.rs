@@ -20,11 +20,12 @@ use crate::adam::{Adam, ScalarAdam};
 use crate::buffer::{ObsLayout, ObsRecord, ReplayBuffer, Sample};
 use crate::config::{PolicyKind, SacConfig};
 use crate::error::RlError;
+use crate::heads::{Grads, concat_rows};
 use crate::kernels::KernelPath;
-use crate::network::{Actor, Critic, EncoderSpec, Mode};
+use crate::network::{Actor, Critic, EncoderSpec, LOG_STD_MAX, LOG_STD_MIN, Mode};
 use crate::obs;
 use crate::params::{Init, ParamSet};
-use candle_core::{Device, Tensor};
+use candle_core::Tensor;
 use explorllm_api::{AgentObservation, Algorithm, Metric, PluginError, PluginInfo, Transition};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -82,6 +83,88 @@ pub fn squash(mu: &Tensor, log_std: &Tensor, noise: &Tensor) -> candle_core::Res
     let corr = (action.sqr()?.affine(-1.0, 1.0 + TANH_EPS)?).log()?;
     let log_prob = (gauss - corr)?.sum_keepdim(1)?;
     Ok(Squashed { action, log_prob })
+}
+
+/// [`squash`] on plain rows, as the update uses it: actions `tanh(u)` and
+/// per-row `log π`, with `log σ` clamped to `[LOG_STD_MIN, LOG_STD_MAX]`.
+pub fn squash_rows(
+    mu: &[f32],
+    log_std_raw: &[f32],
+    noise: &[f32],
+    dim: usize,
+) -> (Vec<f32>, Vec<f32>) {
+    let half_log_2pi = (0.5 * (2.0 * std::f64::consts::PI).ln()) as f32;
+    let rows = mu.len() / dim;
+    let mut a = vec![0.0f32; mu.len()];
+    let mut lp = vec![0.0f32; rows];
+    for r in 0..rows {
+        let mut acc = 0.0f32;
+        for j in r * dim..(r + 1) * dim {
+            let ls = log_std_raw[j].clamp(LOG_STD_MIN, LOG_STD_MAX);
+            let u = mu[j] + ls.exp() * noise[j];
+            let t = u.tanh();
+            a[j] = t;
+            acc += -0.5 * noise[j] * noise[j]
+                - ls
+                - half_log_2pi
+                - (1.0 - t * t + TANH_EPS as f32).ln();
+        }
+        lp[r] = acc;
+    }
+    (a, lp)
+}
+
+/// Backward of [`squash_rows`]: from `∂L/∂a` and `∂L/∂log π` (per row) to
+/// `∂L/∂μ` and `∂L/∂(raw log σ)` (zero where the clamp is active, as
+/// PyTorch's `clamp` backward).
+pub fn squash_rows_backward(
+    action: &[f32],
+    log_std_raw: &[f32],
+    noise: &[f32],
+    d_action: &[f32],
+    d_log_prob: &[f32],
+    dim: usize,
+) -> (Vec<f32>, Vec<f32>) {
+    let mut dmu = vec![0.0f32; action.len()];
+    let mut dls = vec![0.0f32; action.len()];
+    let eps = TANH_EPS as f32;
+    for j in 0..action.len() {
+        let r = j / dim;
+        let t = action[j];
+        let s = 1.0 - t * t;
+        // ∂a/∂u = 1 − a²; ∂(−log(1 − a² + ε))/∂u = 2a(1 − a²)/(1 − a² + ε).
+        let gu = d_action[j] * s + d_log_prob[r] * 2.0 * t * s / (s + eps);
+        dmu[j] = gu;
+        let raw = log_std_raw[j];
+        if (LOG_STD_MIN..=LOG_STD_MAX).contains(&raw) {
+            // u = μ + exp(log σ)·ε, and log π has −log σ.
+            dls[j] = gu * raw.exp() * noise[j] - d_log_prob[r];
+        }
+    }
+    (dmu, dls)
+}
+
+/// Gradients of the encoder's parameters (those of `params` that the
+/// features depend on) from `∂L/∂features`, through candle's autograd
+/// (`Σ features ⊙ g` back-propagated). A flat encoder has none.
+fn encoder_grads(
+    features: &Tensor,
+    d_features: Vec<f32>,
+    params: &ParamSet,
+    has_encoder: bool,
+    grads: &mut Grads,
+) -> candle_core::Result<()> {
+    if !has_encoder {
+        return Ok(());
+    }
+    let g = Tensor::from_vec(d_features, features.shape(), features.device())?;
+    let store = (features * g)?.sum_all()?.backward()?;
+    for (_, var) in params.entries() {
+        if let Some(t) = store.get(var.as_tensor()) {
+            grads.insert(var.as_tensor().id(), t.flatten_all()?.to_vec1::<f32>()?);
+        }
+    }
+    Ok(())
 }
 
 impl Sac {
@@ -272,17 +355,15 @@ impl Sac {
                 .collect());
         }
         let batch = obs::batch_from_rows(rec.crops.clone(), &rec.floats, 1, self.objects())?;
-        let (mu, log_std) = self.actor.forward(&batch, Mode::Eval)?;
-        let out = if deterministic {
-            mu.tanh()?
-        } else {
-            let noise: Vec<f32> = (0..a)
-                .map(|_| self.rng_act.sample(StandardNormal))
-                .collect();
-            let noise = Tensor::from_vec(noise, (1, a), &Device::Cpu)?;
-            (mu + log_std.exp()?.mul(&noise)?)?.tanh()?
-        };
-        Ok(out.flatten_all()?.to_vec1::<f32>()?)
+        let f = self.actor.features(&batch, Mode::Eval)?.detach();
+        let head = self.actor.head(&f)?;
+        if deterministic {
+            return Ok(head.mu.iter().map(|m| m.tanh()).collect());
+        }
+        let noise: Vec<f32> = (0..a)
+            .map(|_| self.rng_act.sample(StandardNormal))
+            .collect();
+        Ok(squash_rows(&head.mu, &head.log_std_raw, &noise, a).0)
     }
 
     /// [`Algorithm::act`] for vector observations (MLP policy).
@@ -368,19 +449,17 @@ impl Sac {
         Ok(out)
     }
 
-    fn noise(&mut self, rows: usize) -> candle_core::Result<Tensor> {
+    fn noise(&mut self, rows: usize) -> Vec<f32> {
         let a = self.cfg.action_dim;
-        let v: Vec<f32> = (0..rows * a)
+        (0..rows * a)
             .map(|_| self.rng_update.sample(StandardNormal))
-            .collect();
-        Tensor::from_vec(v, (rows, a), &Device::Cpu)
+            .collect()
     }
 
     /// One gradient step, in SB3's order.
     fn train_step(&mut self, gradient_step: usize) -> Result<Vec<(String, f64)>, RlError> {
         let b = self.cfg.batch_size;
         let a = self.cfg.action_dim;
-        let dev = &Device::Cpu;
         let Sample {
             n,
             obs_crops,
@@ -394,19 +473,18 @@ impl Sac {
         let objects = self.objects();
         let obs = obs::batch_from_rows(obs_crops, &obs_floats, n, objects)?;
         let next = obs::batch_from_rows(next_crops, &next_floats, n, objects)?;
-        let actions = Tensor::from_vec(actions, (n, a), dev)?;
-        let rewards = Tensor::from_vec(rewards, (n, 1), dev)?;
-        let not_done = Tensor::from_vec(dones, (n, 1), dev)?.affine(-1.0, 1.0)?;
+        let inv_n = 1.0 / n as f32;
 
         // Action by the current actor for the sampled states: a ~ π(·|s).
-        let (mu, log_std) = self.actor.forward(&obs, Mode::Train)?;
-        let eps = self.noise(n)?;
-        let pi = squash(&mu, &log_std, &eps)?;
-        let log_prob_v = pi.log_prob.flatten_all()?.to_vec1::<f32>()?;
-        let mean_log_prob = log_prob_v.iter().map(|&v| f64::from(v)).sum::<f64>() / n as f64;
+        let f_actor = self.actor.features(&obs, Mode::Train)?;
+        let head = self.actor.head(&f_actor.detach())?;
+        let eps = self.noise(n);
+        let (a_pi, log_prob) = squash_rows(&head.mu, &head.log_std_raw, &eps, a);
+        let mean_log_prob = log_prob.iter().map(|&v| f64::from(v)).sum::<f64>() / n as f64;
 
         // Entropy coefficient: J(α) = E[−log α · (log π + H̄)] (SAC paper eq. 18).
         let ent_coef = self.log_ent_coef.exp();
+        let alpha = ent_coef as f32;
         let target_entropy = self.cfg.target_entropy();
         let mut ent_coef_loss = 0.0;
         if self.cfg.learn_ent_coef {
@@ -424,34 +502,99 @@ impl Sac {
         }
 
         // Soft Bellman target: y = r + γ(1 − d)(min Q̄(s', a') − α log π(a'|s')), a' ~ π(·|s').
-        let target_q = {
-            let (mu_n, log_std_n) = self.actor.forward(&next, Mode::TrainNoGrad)?;
-            let eps_n = self.noise(n)?;
-            let nx = squash(&mu_n.detach(), &log_std_n.detach(), &eps_n)?;
-            let f_t = self.critic_target.features(&next, Mode::Eval)?;
-            let [q1, q2] = self.critic_target.q_values(&f_t, &nx.action)?;
-            let next_q = (q1.minimum(&q2)? - (nx.log_prob * ent_coef)?)?;
-            (rewards + (not_done * self.cfg.gamma)?.mul(&next_q)?)?.detach()
+        let target_q: Vec<f32> = {
+            let f_next = self.actor.features(&next, Mode::TrainNoGrad)?.detach();
+            let h = self.actor.head(&f_next)?;
+            let eps_n = self.noise(n);
+            let (a_next, lp_next) = squash_rows(&h.mu, &h.log_std_raw, &eps_n, a);
+            let f_t = self.critic_target.features(&next, Mode::Eval)?.detach();
+            let x = concat_rows(&f_t.flatten_all()?.to_vec1::<f32>()?, &a_next, n)?;
+            let [(q1, _), (q2, _)] = self.critic_target.q_values(&x)?;
+            let gamma = self.cfg.gamma as f32;
+            (0..n)
+                .map(|r| {
+                    rewards[r] + (1.0 - dones[r]) * gamma * (q1[r].min(q2[r]) - alpha * lp_next[r])
+                })
+                .collect()
         };
 
         // Critic: J_Q = ½ Σᵢ E[(Qᵢ(s, a) − y)²] (SAC paper eq. 5).
-        let f = self.critic.features(&obs, Mode::Train)?;
-        let [q1, q2] = self.critic.q_values(&f, &actions)?;
-        let critic_loss = ((q1.broadcast_sub(&target_q)?.sqr()?.mean_all()?
-            + q2.broadcast_sub(&target_q)?.sqr()?.mean_all()?)?
-            * 0.5)?;
-        let grads = critic_loss.backward()?;
+        let f_critic = self.critic.features(&obs, Mode::Train)?;
+        let fc = f_critic.detach().flatten_all()?.to_vec1::<f32>()?;
+        let width = fc.len() / n;
+        let x = concat_rows(&fc, &actions, n)?;
+        let [(q1, t1), (q2, t2)] = self.critic.q_values(&x)?;
+        let mut critic_loss = 0.0f64;
+        let mut d1 = vec![0.0f32; n];
+        let mut d2 = vec![0.0f32; n];
+        for r in 0..n {
+            let (e1, e2) = (q1[r] - target_q[r], q2[r] - target_q[r]);
+            critic_loss += 0.5 * (f64::from(e1 * e1) + f64::from(e2 * e2)) / n as f64;
+            d1[r] = e1 * inv_n;
+            d2[r] = e2 * inv_n;
+        }
+        let mut grads = Grads::new();
+        let dx1 = self.critic.q_backward(0, &t1, d1, &mut grads)?;
+        let dx2 = self.critic.q_backward(1, &t2, d2, &mut grads)?;
+        let cols = width + a;
+        let mut d_feat = vec![0.0f32; n * width];
+        for r in 0..n {
+            for c in 0..width {
+                d_feat[r * width + c] = dx1[r * cols + c] + dx2[r * cols + c];
+            }
+        }
+        encoder_grads(
+            &f_critic,
+            d_feat,
+            &self.critic_params,
+            objects.is_some(),
+            &mut grads,
+        )?;
         self.critic_opt.step(&self.critic_params, &grads)?;
-        drop(grads);
 
         // Actor: J_π = E[α log π(a|s) − min Qᵢ(s, a)], a ~ π(·|s) reparameterised (eq. 7/12).
-        let f_pi = self.critic.features(&obs, Mode::TrainNoGrad)?.detach();
-        let [qp1, qp2] = self.critic.q_values(&f_pi, &pi.action)?;
-        let min_q = qp1.minimum(&qp2)?;
-        let actor_loss = ((pi.log_prob * ent_coef)? - &min_q)?.mean_all()?;
-        let grads = actor_loss.backward()?;
+        let fc2 = self
+            .critic
+            .features(&obs, Mode::TrainNoGrad)?
+            .detach()
+            .flatten_all()?
+            .to_vec1::<f32>()?;
+        let x = concat_rows(&fc2, &a_pi, n)?;
+        let [(p1, pt1), (p2, pt2)] = self.critic.q_values(&x)?;
+        let mut actor_loss = 0.0f64;
+        let mut g1 = vec![0.0f32; n];
+        let mut g2 = vec![0.0f32; n];
+        for r in 0..n {
+            let m = p1[r].min(p2[r]);
+            actor_loss += f64::from(alpha * log_prob[r] - m) / n as f64;
+            if p1[r] <= p2[r] {
+                g1[r] = -inv_n;
+            } else {
+                g2[r] = -inv_n;
+            }
+        }
+        let mut scratch = Grads::new();
+        let dxa = self.critic.q_backward(0, &pt1, g1, &mut scratch)?;
+        let dxb = self.critic.q_backward(1, &pt2, g2, &mut scratch)?;
+        let mut d_action = vec![0.0f32; n * a];
+        for r in 0..n {
+            for j in 0..a {
+                d_action[r * a + j] = dxa[r * cols + width + j] + dxb[r * cols + width + j];
+            }
+        }
+        let d_log_prob = vec![alpha * inv_n; n];
+        let (dmu, dls) =
+            squash_rows_backward(&a_pi, &head.log_std_raw, &eps, &d_action, &d_log_prob, a);
+        let mut grads = Grads::new();
+        let d_feat = self.actor.head_backward(&head, dmu, dls, &mut grads)?;
+        encoder_grads(
+            &f_actor,
+            d_feat,
+            &self.actor_params,
+            objects.is_some(),
+            &mut grads,
+        )?;
         self.actor_opt.step(&self.actor_params, &grads)?;
-        drop(grads);
 
         // Target critic: θ̄ ← τθ + (1 − τ)θ̄; batch-norm statistics copied.
         if gradient_step.is_multiple_of(self.cfg.target_update_interval) {
@@ -460,20 +603,14 @@ impl Sac {
         self.updates += 1;
 
         Ok(vec![
-            (
-                "critic_loss".into(),
-                f64::from(critic_loss.to_scalar::<f32>()?),
-            ),
-            (
-                "actor_loss".into(),
-                f64::from(actor_loss.to_scalar::<f32>()?),
-            ),
+            ("critic_loss".into(), critic_loss),
+            ("actor_loss".into(), actor_loss),
             ("ent_coef".into(), ent_coef),
             ("ent_coef_loss".into(), ent_coef_loss),
             ("log_prob".into(), mean_log_prob),
             (
                 "q_mean".into(),
-                f64::from(q1.mean_all()?.to_scalar::<f32>()?),
+                q1.iter().map(|&v| f64::from(v)).sum::<f64>() / n as f64,
             ),
         ])
     }
