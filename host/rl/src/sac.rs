@@ -97,7 +97,7 @@ pub fn squash_rows(
     let rows = mu.len() / dim;
     let mut a = vec![0.0f32; mu.len()];
     let mut lp = vec![0.0f32; rows];
-    for r in 0..rows {
+    for (r, lp_r) in lp.iter_mut().enumerate() {
         let mut acc = 0.0f32;
         for j in r * dim..(r + 1) * dim {
             let ls = log_std_raw[j].clamp(LOG_STD_MIN, LOG_STD_MAX);
@@ -109,7 +109,7 @@ pub fn squash_rows(
                 - half_log_2pi
                 - (1.0 - t * t + TANH_EPS as f32).ln();
         }
-        lp[r] = acc;
+        *lp_r = acc;
     }
     (a, lp)
 }
