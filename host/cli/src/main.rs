@@ -4,6 +4,7 @@
 //! prints results and draws progress. Each command family lives in its own
 //! module.
 
+mod perception_cmd;
 mod plugins_cmd;
 mod policies_cmd;
 mod sac_cmd;
@@ -41,6 +42,10 @@ enum Command {
     Sweep(sweep_cmd::SweepArgs),
     /// Tables and curves of a sweep folder.
     Report(sweep_cmd::ReportArgs),
+    /// Detect the objects of one scene and draw the detections to PNG.
+    Detect(perception_cmd::DetectArgs),
+    /// Precision, recall and centre error of a detector over generated scenes.
+    EvalDetector(perception_cmd::EvalDetectorArgs),
     /// Benchmarks; each prints one JSON line last.
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -62,6 +67,8 @@ fn main() -> std::process::ExitCode {
         Command::Plugins(cmd) => plugins_cmd::run(cmd),
         Command::Policies(cmd) => policies_cmd::run(cmd),
         Command::Render(args) => sim_cmd::render(args),
+        Command::Detect(args) => perception_cmd::detect(args),
+        Command::EvalDetector(args) => perception_cmd::eval_detector(args),
         Command::Train(args) => train_cmd::run(args),
         Command::Eval(args) => eval_cmd::run(args),
         Command::Sweep(args) => sweep_cmd::run(args),

@@ -45,6 +45,65 @@ pub struct DetectorConfig {
     pub max_height_step: f32,
     /// Colour classifier tolerances.
     pub color: ColorTolerance,
+    /// Size of a pixel on the table, metres (the `explorllm` preset: 2.679 mm).
+    pub pixel_size_m: f32,
+    /// Upper envelope of an empty bowl's heightmap: `(radius from its
+    /// centre, highest surface at that radius)`, metres, piecewise linear;
+    /// nothing of the bowl lies beyond the last radius. Inside a bowl-sized
+    /// component, pixels above this envelope (plus `raised_margin_m`) belong
+    /// to something resting in or on the bowl — a letter of the bowl's own
+    /// colour, which colour alone cannot separate. Empty to disable.
+    pub bowl_envelope: Vec<[f32; 2]>,
+    /// Height above the bowl envelope that counts as raised, metres (a
+    /// letter is 2 cm thick).
+    pub raised_margin_m: f32,
+    /// A letter seen edge-on (standing or steeply tilted, e.g. wedged in a
+    /// bowl) shows no silhouette. A coloured letter label still unanswered
+    /// after silhouette matching takes the largest unused letter-sized
+    /// component of its colour with at least this many pixels and a mean
+    /// height of at least `fallback_min_height_m` (above a bowl's hollow,
+    /// whose patches show through an O's hole). 0 disables the fallback.
+    pub fallback_min_area_px: usize,
+    /// See `fallback_min_area_px`, metres.
+    pub fallback_min_height_m: f32,
+}
+
+/// The envelope of `explorllm-sim`'s bowl (Ravens `cup.obj` scaled 1.25,
+/// 1.25, 0.25): the highest rendered height per radius over 300 bowls at
+/// random yaw (100 NO scenes, 0.5-px radius bins), rounded up. The hollow
+/// rises from 6.8 mm to 10.4 mm, the wall from 3.6 cm radius to the 3.51 cm
+/// rim at 4.55 cm, the rim ends at 6.1 cm.
+pub const SIM_BOWL_ENVELOPE: [[f32; 2]; 11] = [
+    [0.0, 0.0069],
+    [0.028, 0.0105],
+    [0.0362, 0.0110],
+    [0.0375, 0.0164],
+    [0.0388, 0.0204],
+    [0.0402, 0.0245],
+    [0.0415, 0.0280],
+    [0.0429, 0.0317],
+    [0.0442, 0.0346],
+    [0.0455, 0.0352],
+    [0.0610, 0.0352],
+];
+
+/// The envelope's height at `r` metres, `None` beyond its last radius.
+fn envelope_at(env: &[[f32; 2]], r: f32) -> Option<f32> {
+    let last = env.last()?;
+    if r > last[0] {
+        return None;
+    }
+    let k = env.iter().position(|p| p[0] >= r).unwrap_or(env.len() - 1);
+    if k == 0 {
+        return Some(env[0][1]);
+    }
+    let (a, b) = (env[k - 1], env[k]);
+    let t = if b[0] > a[0] {
+        (r - a[0]) / (b[0] - a[0])
+    } else {
+        1.0
+    };
+    Some(a[1] + t * (b[1] - a[1]))
 }
 
 impl Default for DetectorConfig {
@@ -52,7 +111,8 @@ impl Default for DetectorConfig {
         DetectorConfig {
             min_area_px: 12,
             bowl_min_area_px: 600,
-            letter_px_per_unit: None,
+            // 0.003 m per mesh unit (the simulator's letter scale) over 2.679 mm per px.
+            letter_px_per_unit: Some(0.003 / 0.002679),
             // The simulator's camera maps world y to rows top-down, which
             // mirrors the meshes' x-y plane.
             chirality: Chirality::Mirrored,
@@ -60,6 +120,11 @@ impl Default for DetectorConfig {
             min_letter_iou: 0.45,
             max_height_step: f32::INFINITY,
             color: ColorTolerance::default(),
+            pixel_size_m: 0.002679,
+            bowl_envelope: SIM_BOWL_ENVELOPE.to_vec(),
+            raised_margin_m: 0.005,
+            fallback_min_area_px: 25,
+            fallback_min_height_m: 0.014,
         }
     }
 }
@@ -113,11 +178,26 @@ impl DetectorConfig {
                 "chroma_sigma" => self.color.chroma_sigma = num()?,
                 "brightness_ratio" => self.color.brightness_ratio = num()?.max(1.0),
                 "max_color_distance" => self.color.max_distance = num()?,
+                "pixel_size_m" => self.pixel_size_m = num()?.max(1e-6),
+                "raised_margin_m" => self.raised_margin_m = num()?,
+                "fallback_min_area_px" => self.fallback_min_area_px = num()? as usize,
+                "fallback_min_height_m" => self.fallback_min_height_m = num()?,
+                "split_raised" => match value {
+                    "true" => self.bowl_envelope = SIM_BOWL_ENVELOPE.to_vec(),
+                    "false" => self.bowl_envelope.clear(),
+                    _ => {
+                        return Err(VisionError::BadSetting(alloc::format!(
+                            "split_raised must be true or false, got {value:?}"
+                        )));
+                    }
+                },
                 _ => {
                     return Err(VisionError::BadSetting(alloc::format!(
                         "unknown key {key:?}; known: min_area_px, bowl_min_area_px, \
                          letter_px_per_unit, chirality, angle_step_deg, min_letter_iou, \
-                         max_height_step, chroma_sigma, brightness_ratio, max_color_distance"
+                         max_height_step, chroma_sigma, brightness_ratio, max_color_distance, \
+                         pixel_size_m, raised_margin_m, split_raised, fallback_min_area_px, \
+                         fallback_min_height_m"
                     )));
                 }
             }
@@ -172,6 +252,84 @@ pub fn disc_fill(c: &Component, width: usize) -> f32 {
     }
 }
 
+/// Splits a bowl-sized component into the bowl and what rests on it:
+/// pixels higher than the bowl envelope at their radius (or beyond its
+/// rim) are raised. The centre is re-estimated from the bowl part once.
+/// Returns the bowl part and the raised parts (connected, at least
+/// `min_area` pixels each).
+fn split_raised(
+    c: &Component,
+    img: &ImageView<'_>,
+    cfg: &DetectorConfig,
+) -> (Component, Vec<Component>) {
+    let w = img.width;
+    let px = cfg.pixel_size_m;
+    // Tolerance of one pixel in radius for the centre estimate.
+    let tol = px;
+    let mut centre = c.centroid;
+    let mut raised = alloc::vec![false; c.area()];
+    for _ in 0..2 {
+        for (k, &i) in c.pixels.iter().enumerate() {
+            let x = (i as usize % w) as f32 + 0.5 - centre[0];
+            let y = (i as usize / w) as f32 + 0.5 - centre[1];
+            let r = sqrt(x * x + y * y) * px;
+            let h = img.depth[i as usize];
+            raised[k] = match envelope_at(&cfg.bowl_envelope, (r - tol).max(0.0)) {
+                None => true,
+                Some(_) => {
+                    let e = envelope_at(&cfg.bowl_envelope, r + tol)
+                        .unwrap_or_else(|| cfg.bowl_envelope.last().map_or(0.0, |p| p[1]));
+                    h > e + cfg.raised_margin_m
+                }
+            };
+        }
+        let (mut sx, mut sy, mut n) = (0.0f64, 0.0f64, 0usize);
+        for (k, &i) in c.pixels.iter().enumerate() {
+            if !raised[k] {
+                sx += (i as usize % w) as f64 + 0.5;
+                sy += (i as usize / w) as f64 + 0.5;
+                n += 1;
+            }
+        }
+        if n == 0 {
+            break;
+        }
+        centre = [(sx / n as f64) as f32, (sy / n as f64) as f32];
+    }
+    if !raised.iter().any(|&r| r) {
+        return (c.clone(), Vec::new());
+    }
+    let bowl_pixels: Vec<u32> = c
+        .pixels
+        .iter()
+        .zip(&raised)
+        .filter(|(_, r)| !**r)
+        .map(|(p, _)| *p)
+        .collect();
+    // Raised pixels as their own components.
+    let mut classes = alloc::vec![0u8; img.len()];
+    for (k, &i) in c.pixels.iter().enumerate() {
+        if raised[k] {
+            classes[i as usize] = 1;
+        }
+    }
+    let mut parts = components(
+        &classes,
+        img.depth,
+        w,
+        img.height,
+        cfg.max_height_step,
+        cfg.min_area_px,
+    );
+    for p in &mut parts {
+        p.class = c.class;
+    }
+    (
+        Component::from_pixels(c.class, bowl_pixels, w, img.depth),
+        parts,
+    )
+}
+
 impl PixelDetectorCore {
     /// A detector with the given settings.
     pub fn new(config: DetectorConfig) -> Self {
@@ -179,6 +337,25 @@ impl PixelDetectorCore {
             config,
             bank: LetterBank::new(),
         }
+    }
+
+    /// True when the component's silhouette matches some letter other than
+    /// `wanted` well (IoU at least `min_letter_iou`): then it is that
+    /// letter, not an edge-on view of the wanted one.
+    fn clearly_another_letter(&self, c: &Component, width: usize, wanted: Option<char>) -> bool {
+        let cfg = &self.config;
+        let offsets = c.offsets(width);
+        self.bank.iter().any(|(ch, t)| {
+            Some(ch) != wanted
+                && match_offsets(
+                    &offsets,
+                    t,
+                    cfg.letter_px_per_unit,
+                    cfg.chirality,
+                    cfg.angle_step_deg,
+                )
+                .iou >= cfg.min_letter_iou
+        })
     }
 
     /// Parses labels; the error names the first bad one.
@@ -216,14 +393,23 @@ impl PixelDetectorCore {
                 *class = k as u8 + 1;
             }
         }
-        let comps = components(
+        let mut comps = Vec::new();
+        for c in components(
             &classes,
             img.depth,
             img.width,
             img.height,
             cfg.max_height_step,
             cfg.min_area_px,
-        );
+        ) {
+            if c.area() >= cfg.bowl_min_area_px && !cfg.bowl_envelope.is_empty() {
+                let (bowl, parts) = split_raised(&c, img, cfg);
+                comps.push(bowl);
+                comps.extend(parts);
+            } else {
+                comps.push(c);
+            }
+        }
 
         // Score every compatible (label, component) pair.
         let mut pairs: Vec<(f32, usize, usize, Option<char>)> = Vec::new();
@@ -306,6 +492,44 @@ impl PixelDetectorCore {
                 score: score.clamp(0.0, 1.0),
                 letter: ch,
             });
+        }
+        // Edge-on letters: colour alone, for labels still unanswered.
+        if cfg.fallback_min_area_px > 0 {
+            for (li, l) in labels.iter().enumerate() {
+                let Some(color) = l.color else { continue };
+                if label_used[li] || l.kind != LabelKind::Letter {
+                    continue;
+                }
+                let pick = (0..comps.len())
+                    .filter(|&ci| {
+                        let c = &comps[ci];
+                        !comp_used[ci]
+                            && colors[c.class] == color
+                            && c.area() < cfg.bowl_min_area_px
+                            && c.area() >= cfg.fallback_min_area_px
+                            && c.mean_height >= cfg.fallback_min_height_m
+                            && !self.clearly_another_letter(c, img.width, l.letter)
+                    })
+                    .max_by_key(|&ci| comps[ci].area());
+                if let Some(ci) = pick {
+                    label_used[li] = true;
+                    comp_used[ci] = true;
+                    let c = &comps[ci];
+                    out.push(Found {
+                        label: li,
+                        centre: c.centroid,
+                        bbox: [
+                            c.bbox[0] as f32,
+                            c.bbox[1] as f32,
+                            c.bbox[2] as f32,
+                            c.bbox[3] as f32,
+                        ],
+                        // Colour and height only: a low confidence.
+                        score: 0.25,
+                        letter: l.letter,
+                    });
+                }
+            }
         }
         out.sort_by_key(|f| f.label);
         out
@@ -463,6 +687,57 @@ mod tests {
         assert!(centre_error(found[0].centre, truth[2]) < 0.5);
         assert!(centre_error(found[1].centre, truth[0]) < 0.5);
         assert!(centre_error(found[2].centre, truth[1]) < 0.5);
+    }
+
+    #[test]
+    fn a_letter_in_a_bowl_of_its_own_colour_is_split_off_by_height() {
+        let det = PixelDetectorCore::default();
+        let bank = LetterBank::new();
+        let mut f = Frame::new(128);
+        f.bowl([64.0, 64.0], 21.5, "yellow");
+        let letter = f.letter(&bank, 'R', [62.0, 66.0], 0.8, "yellow");
+        let img = ImageView::new(128, 128, &f.rgb, &f.depth).unwrap();
+        let found = det.detect(&img, &labels(&["yellow letter R", "yellow bowl"]));
+        assert_eq!(found.len(), 2, "{found:?}");
+        assert!(
+            centre_error(found[0].centre, letter) < 0.5,
+            "{found:?} vs {letter:?}"
+        );
+        assert!(found[0].score > 0.6);
+        // Without the split the two are one bowl-sized blob and the letter is lost.
+        let mut cfg = DetectorConfig::default();
+        cfg.apply_settings("split_raised = false").unwrap();
+        let found =
+            PixelDetectorCore::new(cfg).detect(&img, &labels(&["yellow letter R", "yellow bowl"]));
+        assert_eq!(found.len(), 1);
+    }
+
+    #[test]
+    fn an_edge_on_letter_is_found_by_colour_and_height_with_a_low_score() {
+        let det = PixelDetectorCore::default();
+        let mut f = Frame::new(64);
+        let green = PALETTE[color_index("green").unwrap()].rgb;
+        for y in 20..36 {
+            for x in 30..33 {
+                f.paint(y * 64 + x, green, 0.9, 0.03);
+            }
+        }
+        let img = ImageView::new(64, 64, &f.rgb, &f.depth).unwrap();
+        let found = det.detect(&img, &labels(&["green letter V"]));
+        assert_eq!(found.len(), 1, "{found:?}");
+        assert!(
+            (found[0].centre[0] - 31.5).abs() < 1e-3 && (found[0].centre[1] - 28.0).abs() < 1e-3
+        );
+        assert!(found[0].score < 0.3);
+        // A flat patch at the height of a bowl's hollow is not a letter.
+        let mut f = Frame::new(64);
+        for y in 20..36 {
+            for x in 30..33 {
+                f.paint(y * 64 + x, green, 0.9, 0.008);
+            }
+        }
+        let img = ImageView::new(64, 64, &f.rgb, &f.depth).unwrap();
+        assert!(det.detect(&img, &labels(&["green letter V"])).is_empty());
     }
 
     #[test]
