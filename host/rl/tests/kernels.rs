@@ -19,8 +19,10 @@ fn random_case(n: usize, seed: u64) -> (Vec<u8>, Vec<f32>) {
         .map(|(i, v)| if (i / 97) % 5 == 0 { 0 } else { v })
         .collect();
     let mut p: Vec<f32> = (0..N_PARAMS).map(|_| rng.random_range(-0.3..0.3)).collect();
+    // Some negative scales: pooling must then keep each window's minimum.
     for c in 0..C1 {
-        p[OFF_G1 + c] = rng.random_range(0.5..1.5);
+        let g: f32 = rng.random_range(0.5..1.5);
+        p[OFF_G1 + c] = if c % 3 == 1 { -g } else { g };
     }
     for c in 0..C2 {
         p[OFF_G2 + c] = rng.random_range(0.5..1.5);

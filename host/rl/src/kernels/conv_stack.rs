@@ -224,6 +224,64 @@ fn pool1(z1: &[f32], bn: &Affine<C1>, m1: &mut [f32], arg1: &mut [u8]) {
     }
 }
 
+/// Maximum and minimum of the raw first-convolution output over each 2 × 2
+/// window, with their positions (the first extreme wins, as in PyTorch's
+/// max-pool). Batch norm is a per-channel affine map, so pooling commutes
+/// with it: a positive scale keeps each window's maximum, a negative one its
+/// minimum. This lets the training forward pool before the batch statistics
+/// are known, while the crop is still in cache.
+#[inline(always)]
+fn extremes1(z1: &[f32], zmax: &mut [f32], amax: &mut [u8], zmin: &mut [f32], amin: &mut [u8]) {
+    for c in 0..C1 {
+        let z = &z1[c * P1..(c + 1) * P1];
+        for py in 0..HP1 {
+            for px in 0..HP1 {
+                let p0 = 2 * py * PH + 2 * px;
+                let (mut hi, mut ahi, mut lo, mut alo) = (z[p0], p0, z[p0], p0);
+                for p in [p0 + 1, p0 + PH, p0 + PH + 1] {
+                    if z[p] > hi {
+                        hi = z[p];
+                        ahi = p;
+                    }
+                    if z[p] < lo {
+                        lo = z[p];
+                        alo = p;
+                    }
+                }
+                let o = c * HP1 * HP1 + py * HP1 + px;
+                zmax[o] = hi;
+                amax[o] = ahi as u8;
+                zmin[o] = lo;
+                amin[o] = alo as u8;
+            }
+        }
+    }
+}
+
+/// The pooled map after batch norm and ReLU from the window extremes of
+/// [`extremes1`]; same result as [`pool1`] on the full map.
+#[inline(always)]
+fn pool1_from_extremes(
+    bn: &Affine<C1>,
+    zmax: &[f32],
+    amax: &[u8],
+    zmin: &[f32],
+    amin: &[u8],
+    m1: &mut [f32],
+    arg1: &mut [u8],
+) {
+    for o in 0..POOL1_LEN {
+        let c = o / (HP1 * HP1);
+        let (v, a) = if bn.scale[c] >= 0.0 {
+            (zmax[o], amax[o])
+        } else {
+            (zmin[o], amin[o])
+        };
+        m1[o] = (v * bn.scale[c] + bn.shift[c]).max(0.0);
+        arg1[o] = a;
+    }
+}
+
 /// Second convolution of one crop: `z2[co·4 + q]` from the pooled map.
 #[inline(always)]
 fn conv2_forward(plan: &Plan, m1: &[f32], z2: &mut [f32]) {
@@ -300,6 +358,10 @@ fn add_stats2(z: &[f32], s: &mut [f64; C2], ss: &mut [f64; C2]) {
 struct ChunkFwd {
     n: usize,
     z1: Vec<f32>,
+    zmax: Vec<f32>,
+    amax: Vec<u8>,
+    zmin: Vec<f32>,
+    amin: Vec<u8>,
     m1: Vec<f32>,
     arg1: Vec<u8>,
     z2: Vec<f32>,
@@ -394,20 +456,42 @@ impl ConvStackOp {
                     #[inline(always)]
                     || {
                         let r = chunk_range(ci, n);
+                        let m = r.len();
                         let mut c = ChunkFwd {
-                            n: r.len(),
-                            z1: vec![0.0; r.len() * C1 * P1],
+                            n: m,
+                            z1: if self.keep {
+                                vec![0.0; m * C1 * P1]
+                            } else {
+                                Vec::new()
+                            },
+                            zmax: vec![0.0; m * POOL1_LEN],
+                            amax: vec![0; m * POOL1_LEN],
+                            zmin: vec![0.0; m * POOL1_LEN],
+                            amin: vec![0; m * POOL1_LEN],
                             ..Default::default()
                         };
                         let mut planes = vec![0.0f32; PLANES * PLANE];
+                        let mut local = vec![0.0f32; C1 * P1];
                         for (j, i) in r.enumerate() {
                             phase_u8_to_planes(
                                 &self.crops[i * CROP_LEN..(i + 1) * CROP_LEN],
                                 &mut planes,
                             );
-                            let z = &mut c.z1[j * C1 * P1..(j + 1) * C1 * P1];
+                            let z: &mut [f32] = if self.keep {
+                                &mut c.z1[j * C1 * P1..(j + 1) * C1 * P1]
+                            } else {
+                                &mut local
+                            };
                             conv1::forward(&plan.conv1, &planes, z, plan.path);
                             add_stats1(z, &mut c.s1, &mut c.ss1);
+                            let w = j * POOL1_LEN..(j + 1) * POOL1_LEN;
+                            extremes1(
+                                z,
+                                &mut c.zmax[w.clone()],
+                                &mut c.amax[w.clone()],
+                                &mut c.zmin[w.clone()],
+                                &mut c.amin[w],
+                            );
                         }
                         c
                     },
@@ -426,12 +510,16 @@ impl ConvStackOp {
                     c.arg1 = vec![0; c.n * POOL1_LEN];
                     c.z2 = vec![0.0; c.n * C2 * Q2];
                     for j in 0..c.n {
-                        let m1 = &mut c.m1[j * POOL1_LEN..(j + 1) * POOL1_LEN];
-                        pool1(
-                            &c.z1[j * C1 * P1..(j + 1) * C1 * P1],
+                        let w = j * POOL1_LEN..(j + 1) * POOL1_LEN;
+                        let m1 = &mut c.m1[w.clone()];
+                        pool1_from_extremes(
                             &bn1,
+                            &c.zmax[w.clone()],
+                            &c.amax[w.clone()],
+                            &c.zmin[w.clone()],
+                            &c.amin[w.clone()],
                             m1,
-                            &mut c.arg1[j * POOL1_LEN..(j + 1) * POOL1_LEN],
+                            &mut c.arg1[w],
                         );
                         let z2 = &mut c.z2[j * C2 * Q2..(j + 1) * C2 * Q2];
                         conv2_forward(&plan, m1, z2);
