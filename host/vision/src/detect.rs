@@ -87,6 +87,12 @@ pub const SIM_BOWL_ENVELOPE: [[f32; 2]; 11] = [
     [0.0610, 0.0352],
 ];
 
+/// Silhouette IoU above which a component is taken to be that letter and
+/// not an edge-on view of another. Flat letters in the simulator's frames
+/// match their own silhouette at 0.85–0.98; the thin strip of an edge-on
+/// letter matches thin letters (L, T) at up to ~0.6.
+pub const CLEARLY_A_LETTER_IOU: f32 = 0.7;
+
 /// The envelope's height at `r` metres, `None` beyond its last radius.
 fn envelope_at(env: &[[f32; 2]], r: f32) -> Option<f32> {
     let last = env.last()?;
@@ -340,7 +346,7 @@ impl PixelDetectorCore {
     }
 
     /// True when the component's silhouette matches some letter other than
-    /// `wanted` well (IoU at least `min_letter_iou`): then it is that
+    /// `wanted` well (IoU at least [`CLEARLY_A_LETTER_IOU`]): then it is that
     /// letter, not an edge-on view of the wanted one.
     fn clearly_another_letter(&self, c: &Component, width: usize, wanted: Option<char>) -> bool {
         let cfg = &self.config;
@@ -354,7 +360,7 @@ impl PixelDetectorCore {
                     cfg.chirality,
                     cfg.angle_step_deg,
                 )
-                .iou >= cfg.min_letter_iou
+                .iou >= CLEARLY_A_LETTER_IOU
         })
     }
 
@@ -388,10 +394,19 @@ impl PixelDetectorCore {
         let refs: Vec<[u8; 3]> = colors.iter().map(|&c| PALETTE[c].rgb).collect();
         let classifier = ColorClassifier::new(&refs, median_rgb(img.rgb), cfg.color);
         let mut classes = alloc::vec![0u8; img.len()];
+        // Rendered frames have long runs of one colour (the table above
+        // all): remember the last answer.
+        let mut last: Option<([u8; 3], u8)> = None;
         for (i, class) in classes.iter_mut().enumerate() {
-            if let Some((k, _)) = classifier.classify(img.rgb_at(i)) {
-                *class = k as u8 + 1;
-            }
+            let rgb = img.rgb_at(i);
+            *class = match last {
+                Some((c, k)) if c == rgb => k,
+                _ => {
+                    let k = classifier.classify(rgb).map_or(0, |(k, _)| k as u8 + 1);
+                    last = Some((rgb, k));
+                    k
+                }
+            };
         }
         let mut comps = Vec::new();
         for c in components(
