@@ -671,6 +671,25 @@ impl Algorithm for Sac {
         }
     }
 
+    /// Settings are a [`SacConfig`] as TOML (any subset of its fields;
+    /// the rest keep their defaults). Only before the first transition: the
+    /// learner is rebuilt from its seed.
+    fn configure(&mut self, settings: &str) -> Result<(), PluginError> {
+        if settings.trim().is_empty() {
+            return Ok(());
+        }
+        if self.steps > 0 {
+            return Err(PluginError::InvalidInput(
+                "SAC settings can only change before the first transition".into(),
+            ));
+        }
+        let cfg: SacConfig = toml::from_str(settings).map_err(|e| {
+            PluginError::InvalidInput(format!("SAC settings are not a valid SacConfig: {e}"))
+        })?;
+        *self = Sac::with_kernels(cfg, self.seed, self.path)?;
+        Ok(())
+    }
+
     fn act(
         &mut self,
         observation: &AgentObservation,

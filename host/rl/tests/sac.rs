@@ -373,3 +373,15 @@ fn learns_point_reach_within_3000_steps() -> Result<()> {
     assert!(reached >= 8, "reached the goal in {reached}/10 episodes");
     Ok(())
 }
+
+#[test]
+fn configure_takes_toml_settings_and_refuses_typos() -> Result<()> {
+    let mut sac = Sac::new(SacConfig::default(), 0)?;
+    sac.configure("learning_rate = 3e-4\nbatch_size = 64\n")?;
+    assert_eq!(sac.config().batch_size, 64);
+    assert_eq!(sac.config().learning_rate, 3e-4);
+    assert_eq!(sac.config().gamma, 0.9, "unnamed fields keep the defaults");
+    let e = sac.configure("batch_sise = 64").unwrap_err().to_string();
+    assert!(e.contains("batch_sise"), "{e}");
+    Ok(())
+}
