@@ -373,3 +373,110 @@ pub fn eval_detector(args: EvalDetectorArgs) -> anyhow::Result<ExitCode> {
     println!("{}", serde_json::to_string(&report)?);
     Ok(ExitCode::SUCCESS)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use explorllm_api::{InitMode, Split, TaskKind};
+
+    fn task(init: InitMode, colors: Split) -> TaskConfig {
+        TaskConfig {
+            task: TaskKind::ShortHorizon,
+            init,
+            colors,
+            letters: Split::Seen,
+            max_steps: 5,
+        }
+    }
+
+    /// Precision, recall and median centre error over `n` scenes.
+    fn evaluate(det: &mut dyn Detector, t: &TaskConfig, n: u64) -> (f64, f64, f64) {
+        let mut sim = simulator("").unwrap();
+        let mut counts: [KindCounts; 2] = Default::default();
+        let (mut errs, mut invisible) = (Vec::new(), 0);
+        for seed in 1000..1000 + n {
+            let obs = sim.reset_episode(seed, t).unwrap();
+            let found = det.detect(&obs, &labels_of(&obs)).unwrap();
+            errs.extend(score_frame(&obs, &found, 14.0, &mut counts, &mut invisible).0);
+        }
+        errs.sort_by(f64::total_cmp);
+        let tp = (counts[0].true_positives + counts[1].true_positives) as f64;
+        let dets = (counts[0].detections + counts[1].detections) as f64;
+        let objs = (counts[0].objects + counts[1].objects) as f64;
+        (tp / dets, tp / objs, percentile(&errs, 0.5))
+    }
+
+    /// The bar on a small sample of each setting (the full 500-scene
+    /// table comes from `eval-detector`).
+    #[test]
+    fn pixel_detector_meets_the_bar_on_simulated_scenes() {
+        let mut det = PixelDetector::default();
+        for (init, colors, bar) in [
+            (InitMode::NoOverlap, Split::Seen, 0.98),
+            (InitMode::AllowOverlap, Split::Seen, 0.98),
+            (InitMode::NoOverlap, Split::Unseen, 0.95),
+            (InitMode::AllowOverlap, Split::Unseen, 0.95),
+        ] {
+            let (p, r, med) = evaluate(&mut det, &task(init, colors), 25);
+            assert!(
+                p >= bar && r >= bar && med <= 2.0,
+                "{init:?} {colors:?}: precision {p}, recall {r}, median {med}"
+            );
+        }
+    }
+
+    /// The bowl envelope of the vision crate was measured on this
+    /// simulator's bowl: an empty bowl must come out whole (nothing raised),
+    /// so its box is exactly the true footprint's.
+    #[test]
+    fn empty_bowls_are_not_cut_by_the_height_envelope() {
+        let mut sim = simulator("").unwrap();
+        let det = PixelDetector::default();
+        for seed in 0..15 {
+            let obs = sim
+                .reset_episode(seed, &task(InitMode::NoOverlap, Split::Seen))
+                .unwrap();
+            let found = det.detect_image(&obs.image, &labels_of(&obs)).unwrap();
+            for o in obs.objects.iter().filter(|o| o.kind == ObjectKind::Bowl) {
+                let d = found
+                    .iter()
+                    .find(|d| d.label == o.label)
+                    .expect("bowl found");
+                assert_eq!(d.bbox, o.bbox, "seed {seed}: {}", o.label);
+            }
+        }
+    }
+
+    /// The Wasm plugin runs the same code: same detections as the native
+    /// build on simulated frames, and the runtime's conformance checks pass.
+    #[test]
+    fn wasm_plugin_agrees_with_the_native_detector() {
+        explorllm_runtime::plugins_build::ensure_built().expect("plugins build");
+        let path = explorllm_runtime::plugins_build::artifact("detector-pixel");
+        let host = explorllm_runtime::PluginHost::new(explorllm_runtime::SandboxLimits::default())
+            .unwrap();
+        let mut wasm = host.open(&path).unwrap().into_detector().unwrap();
+        let mut native = PixelDetector::default();
+        explorllm_runtime::conformance::check_detector_sample(&mut wasm).unwrap();
+        explorllm_runtime::conformance::check_detector_sample(&mut native).unwrap();
+        let mut sim = simulator("").unwrap();
+        for seed in 0..8 {
+            let obs = sim
+                .reset_episode(seed, &task(InitMode::AllowOverlap, Split::Unseen))
+                .unwrap();
+            let labels = labels_of(&obs);
+            let a = native.detect(&obs, &labels).unwrap();
+            let b = wasm.detect(&obs, &labels).unwrap();
+            assert_eq!(a, b, "seed {seed}");
+            assert_eq!(a.len(), labels.len(), "seed {seed}");
+        }
+        // Bad settings are refused by both, naming the key.
+        assert!(
+            wasm.configure("no_such_key = 1")
+                .unwrap_err()
+                .to_string()
+                .contains("no_such_key")
+        );
+        assert!(native.configure("no_such_key = 1").is_err());
+    }
+}
