@@ -67,7 +67,7 @@ impl Dense {
         x: &Tensor,
         y: &[f32],
         mut g: Vec<f32>,
-        grads: &mut Grads,
+        grads: Option<&mut Grads>,
     ) -> Result<Vec<f32>> {
         let rows = x.dim(0)?;
         if self.relu {
@@ -84,13 +84,15 @@ impl Dense {
             }
         }
         let gt = Tensor::from_vec(g, (rows, self.out), &Device::Cpu)?;
-        let dw = gt.t()?.matmul(x)?.flatten_all()?.to_vec1::<f32>()?;
         let dx = gt
             .matmul(&self.w.as_tensor().detach())?
             .flatten_all()?
             .to_vec1::<f32>()?;
-        add_grad(grads, &self.w, dw);
-        add_grad(grads, &self.b, db);
+        if let Some(grads) = grads {
+            let dw = gt.t()?.matmul(x)?.flatten_all()?.to_vec1::<f32>()?;
+            add_grad(grads, &self.w, dw);
+            add_grad(grads, &self.b, db);
+        }
         Ok(dx)
     }
 }
@@ -171,7 +173,17 @@ impl DenseMlp {
     pub fn backward(&self, tape: &Tape, g: Vec<f32>, grads: &mut Grads) -> Result<Vec<f32>> {
         let mut g = g;
         for (i, l) in self.layers.iter().enumerate().rev() {
-            g = l.backward(&tape.inputs[i], &tape.outputs[i], g, grads)?;
+            g = l.backward(&tape.inputs[i], &tape.outputs[i], g, Some(&mut *grads))?;
+        }
+        Ok(g)
+    }
+
+    /// Backward to the input only (no parameter gradients): SB3's actor
+    /// loss needs `∂Q/∂a`, and the critic's gradients from it are discarded.
+    pub fn backward_input(&self, tape: &Tape, g: Vec<f32>) -> Result<Vec<f32>> {
+        let mut g = g;
+        for (i, l) in self.layers.iter().enumerate().rev() {
+            g = l.backward(&tape.inputs[i], &tape.outputs[i], g, None)?;
         }
         Ok(g)
     }

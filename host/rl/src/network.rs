@@ -401,4 +401,9 @@ impl Critic {
     ) -> Result<Vec<f32>> {
         self.q[i].backward(tape, dq, grads)
     }
+
+    /// Backward through Q head `i` to its input only (no parameter gradients).
+    pub fn q_backward_input(&self, i: usize, tape: &Tape, dq: Vec<f32>) -> Result<Vec<f32>> {
+        self.q[i].backward_input(tape, dq)
+    }
 }

@@ -573,9 +573,8 @@ impl Sac {
                 g2[r] = -inv_n;
             }
         }
-        let mut scratch = Grads::new();
-        let dxa = self.critic.q_backward(0, &pt1, g1, &mut scratch)?;
-        let dxb = self.critic.q_backward(1, &pt2, g2, &mut scratch)?;
+        let dxa = self.critic.q_backward_input(0, &pt1, g1)?;
+        let dxb = self.critic.q_backward_input(1, &pt2, g2)?;
         let mut d_action = vec![0.0f32; n * a];
         for r in 0..n {
             for j in 0..a {

@@ -231,54 +231,52 @@ fn pool1(z1: &[f32], bn: &Affine<C1>, m1: &mut [f32], arg1: &mut [u8]) {
 /// minimum. This lets the training forward pool before the batch statistics
 /// are known, while the crop is still in cache.
 #[inline(always)]
-fn extremes1(z1: &[f32], zmax: &mut [f32], amax: &mut [u8], zmin: &mut [f32], amin: &mut [u8]) {
+fn extremes1(z1: &[f32], zmax: &mut [f32], zmin: &mut [f32]) {
     for c in 0..C1 {
         let z = &z1[c * P1..(c + 1) * P1];
         for py in 0..HP1 {
+            let (r0, r1) = (
+                &z[2 * py * PH..2 * py * PH + H1],
+                &z[(2 * py + 1) * PH..(2 * py + 1) * PH + H1],
+            );
+            let o = c * HP1 * HP1 + py * HP1;
             for px in 0..HP1 {
-                let p0 = 2 * py * PH + 2 * px;
-                let (mut hi, mut ahi, mut lo, mut alo) = (z[p0], p0, z[p0], p0);
-                for p in [p0 + 1, p0 + PH, p0 + PH + 1] {
-                    if z[p] > hi {
-                        hi = z[p];
-                        ahi = p;
-                    }
-                    if z[p] < lo {
-                        lo = z[p];
-                        alo = p;
-                    }
-                }
-                let o = c * HP1 * HP1 + py * HP1 + px;
-                zmax[o] = hi;
-                amax[o] = ahi as u8;
-                zmin[o] = lo;
-                amin[o] = alo as u8;
+                let (a, b, cc, d) = (r0[2 * px], r0[2 * px + 1], r1[2 * px], r1[2 * px + 1]);
+                zmax[o + px] = a.max(b).max(cc.max(d));
+                zmin[o + px] = a.min(b).min(cc.min(d));
             }
         }
+    }
+}
+
+/// Position (flattened, as in `z1`) of the first entry of each window equal
+/// to the extreme that [`pool1_from_extremes`] kept: where the gradient goes.
+#[inline(always)]
+fn argext1(z1: &[f32], bn: &Affine<C1>, zmax: &[f32], zmin: &[f32], arg1: &mut [u8]) {
+    for o in 0..POOL1_LEN {
+        let c = o / (HP1 * HP1);
+        let (py, px) = ((o / HP1) % HP1, o % HP1);
+        let v = if bn.scale[c] >= 0.0 { zmax[o] } else { zmin[o] };
+        let p0 = 2 * py * PH + 2 * px;
+        let z = &z1[c * P1..(c + 1) * P1];
+        let mut arg = p0 + PH + 1;
+        for p in [p0 + PH, p0 + 1, p0] {
+            if z[p] == v {
+                arg = p;
+            }
+        }
+        arg1[o] = arg as u8;
     }
 }
 
 /// The pooled map after batch norm and ReLU from the window extremes of
 /// [`extremes1`]; same result as [`pool1`] on the full map.
 #[inline(always)]
-fn pool1_from_extremes(
-    bn: &Affine<C1>,
-    zmax: &[f32],
-    amax: &[u8],
-    zmin: &[f32],
-    amin: &[u8],
-    m1: &mut [f32],
-    arg1: &mut [u8],
-) {
+fn pool1_from_extremes(bn: &Affine<C1>, zmax: &[f32], zmin: &[f32], m1: &mut [f32]) {
     for o in 0..POOL1_LEN {
         let c = o / (HP1 * HP1);
-        let (v, a) = if bn.scale[c] >= 0.0 {
-            (zmax[o], amax[o])
-        } else {
-            (zmin[o], amin[o])
-        };
+        let v = if bn.scale[c] >= 0.0 { zmax[o] } else { zmin[o] };
         m1[o] = (v * bn.scale[c] + bn.shift[c]).max(0.0);
-        arg1[o] = a;
     }
 }
 
@@ -359,9 +357,7 @@ struct ChunkFwd {
     n: usize,
     z1: Vec<f32>,
     zmax: Vec<f32>,
-    amax: Vec<u8>,
     zmin: Vec<f32>,
-    amin: Vec<u8>,
     m1: Vec<f32>,
     arg1: Vec<u8>,
     z2: Vec<f32>,
@@ -465,9 +461,7 @@ impl ConvStackOp {
                                 Vec::new()
                             },
                             zmax: vec![0.0; m * POOL1_LEN],
-                            amax: vec![0; m * POOL1_LEN],
                             zmin: vec![0.0; m * POOL1_LEN],
-                            amin: vec![0; m * POOL1_LEN],
                             ..Default::default()
                         };
                         let mut planes = vec![0.0f32; PLANES * PLANE];
@@ -485,13 +479,7 @@ impl ConvStackOp {
                             conv1::forward(&plan.conv1, &planes, z, plan.path);
                             add_stats1(z, &mut c.s1, &mut c.ss1);
                             let w = j * POOL1_LEN..(j + 1) * POOL1_LEN;
-                            extremes1(
-                                z,
-                                &mut c.zmax[w.clone()],
-                                &mut c.amax[w.clone()],
-                                &mut c.zmin[w.clone()],
-                                &mut c.amin[w],
-                            );
+                            extremes1(z, &mut c.zmax[w.clone()], &mut c.zmin[w]);
                         }
                         c
                     },
@@ -507,20 +495,23 @@ impl ConvStackOp {
                 #[inline(always)]
                 || {
                     c.m1 = vec![0.0; c.n * POOL1_LEN];
-                    c.arg1 = vec![0; c.n * POOL1_LEN];
+                    if self.keep {
+                        c.arg1 = vec![0; c.n * POOL1_LEN];
+                    }
                     c.z2 = vec![0.0; c.n * C2 * Q2];
                     for j in 0..c.n {
                         let w = j * POOL1_LEN..(j + 1) * POOL1_LEN;
                         let m1 = &mut c.m1[w.clone()];
-                        pool1_from_extremes(
-                            &bn1,
-                            &c.zmax[w.clone()],
-                            &c.amax[w.clone()],
-                            &c.zmin[w.clone()],
-                            &c.amin[w.clone()],
-                            m1,
-                            &mut c.arg1[w],
-                        );
+                        pool1_from_extremes(&bn1, &c.zmax[w.clone()], &c.zmin[w.clone()], m1);
+                        if self.keep {
+                            argext1(
+                                &c.z1[j * C1 * P1..(j + 1) * C1 * P1],
+                                &bn1,
+                                &c.zmax[w.clone()],
+                                &c.zmin[w.clone()],
+                                &mut c.arg1[w],
+                            );
+                        }
                         let z2 = &mut c.z2[j * C2 * Q2..(j + 1) * C2 * Q2];
                         conv2_forward(&plan, m1, z2);
                         add_stats2(z2, &mut c.s2, &mut c.ss2);
