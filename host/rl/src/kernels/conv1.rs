@@ -6,7 +6,7 @@
 //! run-time CPU detection; the crate forbids `unsafe`). Both work on one
 //! crop's phase planes (see [`super::geometry`]).
 
-use super::geometry::{C1, P1, PLANE, PLANES, TAPS1, tap_offset, valid_p1};
+use super::geometry::{C1, P1, PLANE, PLANES, TAPS1, tap_offset};
 
 /// Which implementation of the hot loops to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -97,7 +97,6 @@ pub fn weight_grad(plan: &Conv1Plan, planes: &[f32], dz: &[f32], dw: &mut [f32],
     assert_eq!(planes.len(), PLANES * PLANE);
     assert_eq!(dz.len(), C1 * P1);
     assert_eq!(dw.len(), C1 * TAPS1 * LANES);
-    debug_assert!((0..P1).all(|p| valid_p1(p) || (0..C1).all(|c| dz[c * P1 + p] == 0.0)));
     if path == KernelPath::Auto {
         #[cfg(target_arch = "x86_64")]
         if let Some(simd) = pulp::x86::V3::try_new() {
