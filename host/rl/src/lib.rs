@@ -5,7 +5,22 @@
 //!   paper's network ([`network`]), a compact replay buffer ([`buffer`]) and
 //!   safetensors checkpoints ([`checkpoint`]).
 //! - [`kernels`] holds the fused convolution stack (forward and backward) as
-//!   a candle custom op; everything else runs as candle matmuls.
+//!   a candle custom op; [`heads`] the 256-wide SAC heads with hand-written
+//!   backward passes; the remaining layers run on candle's autograd, and
+//!   every matrix product is a candle (gemm) matmul.
+//! - [`tasks`] has small native control tasks (point reach, `Pendulum-v1`)
+//!   that show the learner learns; [`bench`] is `explorllm bench sac`.
+//!
+//! Usage through the plugin trait:
+//!
+//! ```no_run
+//! use explorllm_api::Algorithm;
+//! use explorllm_rl::{Sac, SacConfig};
+//! let mut sac = Sac::new(SacConfig::default(), 0).expect("valid config");
+//! // per environment step: sac.act(&obs, false), sac.observe(&transition), sac.update()
+//! let state = sac.save_state().expect("state");
+//! sac.load_state(&state).expect("same config");
+//! ```
 
 pub mod adam;
 pub mod bench;
