@@ -66,6 +66,15 @@ pub struct DetectorConfig {
     pub fallback_min_area_px: usize,
     /// See `fallback_min_area_px`, metres.
     pub fallback_min_height_m: f32,
+    /// The table's true colour, for white balance: every pixel's channels
+    /// are scaled so that the frame's median colour (the table) has this
+    /// colour's chromaticity, undoing a global tint (`colour_jitter` in the
+    /// simulator). `None` turns white balance off.
+    pub table_rgb: Option<[u8; 3]>,
+    /// Replace isolated class labels (at most 2 of their 3 × 3 neighbourhood)
+    /// by the neighbourhood's majority (5 or more), against per-pixel colour
+    /// noise; strokes 2 px wide survive.
+    pub despeckle: bool,
 }
 
 /// The envelope of `explorllm-sim`'s bowl (Ravens `cup.obj` scaled 1.25,
@@ -131,6 +140,9 @@ impl Default for DetectorConfig {
             raised_margin_m: 0.005,
             fallback_min_area_px: 25,
             fallback_min_height_m: 0.014,
+            // explorllm-sim's table, `TABLE_RGB`.
+            table_rgb: Some([105, 105, 110]),
+            despeckle: true,
         }
     }
 }
@@ -187,7 +199,25 @@ impl DetectorConfig {
                 "pixel_size_m" => self.pixel_size_m = num()?.max(1e-6),
                 "raised_margin_m" => self.raised_margin_m = num()?,
                 "fallback_min_area_px" => self.fallback_min_area_px = num()? as usize,
-                "fallback_min_height_m" => self.fallback_min_height_m = num()?,
+                "fallback_min_height_m, white_balance, despeckle" => {
+                    self.fallback_min_height_m = num()?
+                }
+                "white_balance" | "despeckle" => {
+                    let on = match value {
+                        "true" => true,
+                        "false" => false,
+                        _ => {
+                            return Err(VisionError::BadSetting(alloc::format!(
+                                "{key} must be true or false, got {value:?}"
+                            )));
+                        }
+                    };
+                    if key == "despeckle" {
+                        self.despeckle = on;
+                    } else {
+                        self.table_rgb = on.then_some([105, 105, 110]);
+                    }
+                }
                 "split_raised" => match value {
                     "true" => self.bowl_envelope = SIM_BOWL_ENVELOPE.to_vec(),
                     "false" => self.bowl_envelope.clear(),
@@ -255,6 +285,54 @@ pub fn disc_fill(c: &Component, width: usize) -> f32 {
         0.0
     } else {
         (c.area() as f32 / disc).min(1.0)
+    }
+}
+
+/// Per-channel gains that give the observed table colour the chromaticity
+/// of `reference` while keeping its brightness; ones without a reference.
+fn white_balance_gains(table: [u8; 3], reference: Option<[u8; 3]>) -> [f32; 3] {
+    let Some(r) = reference else {
+        return [1.0; 3];
+    };
+    let t = [
+        table[0] as f32 + 1.0,
+        table[1] as f32 + 1.0,
+        table[2] as f32 + 1.0,
+    ];
+    let r = [r[0] as f32 + 1.0, r[1] as f32 + 1.0, r[2] as f32 + 1.0];
+    let scale = (t[0] + t[1] + t[2]) / (r[0] + r[1] + r[2]);
+    [
+        r[0] * scale / t[0],
+        r[1] * scale / t[1],
+        r[2] * scale / t[2],
+    ]
+}
+
+/// Isolated labels (own class at most 2 of the 3 × 3 neighbourhood) take
+/// the neighbourhood's majority class when it has 5 or more pixels.
+fn despeckle(classes: &mut [u8], w: usize, h: usize) {
+    let src = classes.to_vec();
+    for y in 0..h {
+        for x in 0..w {
+            let own = src[y * w + x];
+            let mut counts = [0u8; 256];
+            for yy in y.saturating_sub(1)..(y + 2).min(h) {
+                for xx in x.saturating_sub(1)..(x + 2).min(w) {
+                    counts[src[yy * w + xx] as usize] += 1;
+                }
+            }
+            if counts[own as usize] > 2 {
+                continue;
+            }
+            if let Some((k, _)) = counts
+                .iter()
+                .enumerate()
+                .filter(|(_, n)| **n >= 5)
+                .max_by_key(|(_, n)| **n)
+            {
+                classes[y * w + x] = k as u8;
+            }
+        }
     }
 }
 
@@ -392,7 +470,13 @@ impl PixelDetectorCore {
             }
         }
         let refs: Vec<[u8; 3]> = colors.iter().map(|&c| PALETTE[c].rgb).collect();
-        let classifier = ColorClassifier::new(&refs, median_rgb(img.rgb), cfg.color);
+        let table = median_rgb(img.rgb);
+        let gains = white_balance_gains(table, cfg.table_rgb);
+        let balance = |p: [u8; 3]| -> [u8; 3] {
+            let g = |c: usize| (p[c] as f32 * gains[c]).clamp(0.0, 255.0) as u8;
+            [g(0), g(1), g(2)]
+        };
+        let classifier = ColorClassifier::new(&refs, balance(table), cfg.color);
         let mut classes = alloc::vec![0u8; img.len()];
         // Rendered frames have long runs of one colour (the table above
         // all): remember the last answer.
@@ -402,11 +486,16 @@ impl PixelDetectorCore {
             *class = match last {
                 Some((c, k)) if c == rgb => k,
                 _ => {
-                    let k = classifier.classify(rgb).map_or(0, |(k, _)| k as u8 + 1);
+                    let k = classifier
+                        .classify(balance(rgb))
+                        .map_or(0, |(k, _)| k as u8 + 1);
                     last = Some((rgb, k));
                     k
                 }
             };
+        }
+        if cfg.despeckle {
+            despeckle(&mut classes, img.width, img.height);
         }
         let mut comps = Vec::new();
         for c in components(
@@ -753,6 +842,47 @@ mod tests {
         }
         let img = ImageView::new(64, 64, &f.rgb, &f.depth).unwrap();
         assert!(det.detect(&img, &labels(&["green letter V"])).is_empty());
+    }
+
+    #[test]
+    fn a_tinted_speckled_frame_is_white_balanced_and_despeckled() {
+        let bank = LetterBank::new();
+        let mut f = Frame::new(160);
+        // The synthetic table is (128, 124, 118); tell the detector so.
+        let mut cfg = DetectorConfig::default();
+        cfg.table_rgb = Some([128, 124, 118]);
+        let truth = [
+            f.letter(&bank, 'V', [40.0, 40.0], 0.9, "orange"),
+            f.bowl([110.0, 110.0], 21.5, "yellow"),
+        ];
+        // A global tint, then 4 % of the pixels replaced by random colours.
+        let mut state = 12345u32;
+        let mut next = || {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            state >> 8
+        };
+        for px in f.rgb.chunks_exact_mut(3) {
+            px[0] = (px[0] as f32 * 0.8) as u8;
+            px[1] = (px[1] as f32 * 1.15).min(255.0) as u8;
+            if next() % 25 == 0 {
+                px.copy_from_slice(&[next() as u8, next() as u8, next() as u8]);
+            }
+        }
+        let img = ImageView::new(160, 160, &f.rgb, &f.depth).unwrap();
+        let want = labels(&["orange letter V", "yellow bowl"]);
+        let found = PixelDetectorCore::new(cfg.clone()).detect(&img, &want);
+        assert_eq!(found.len(), 2, "{found:?}");
+        for (d, t) in found.iter().zip(truth) {
+            assert!(centre_error(d.centre, t) < 1.0, "{d:?} vs {t:?}");
+        }
+        assert!(found[0].score > 0.6, "{found:?}");
+        // Without white balance the tinted orange letter is lost.
+        cfg.table_rgb = None;
+        let found = PixelDetectorCore::new(cfg).detect(&img, &want);
+        assert!(
+            found.iter().all(|d| d.label != 0 || d.score < 0.6),
+            "{found:?}"
+        );
     }
 
     #[test]
