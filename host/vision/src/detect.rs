@@ -849,8 +849,10 @@ mod tests {
         let bank = LetterBank::new();
         let mut f = Frame::new(160);
         // The synthetic table is (128, 124, 118); tell the detector so.
-        let mut cfg = DetectorConfig::default();
-        cfg.table_rgb = Some([128, 124, 118]);
+        let mut cfg = DetectorConfig {
+            table_rgb: Some([128, 124, 118]),
+            ..DetectorConfig::default()
+        };
         let truth = [
             f.letter(&bank, 'V', [40.0, 40.0], 0.9, "orange"),
             f.bowl([110.0, 110.0], 21.5, "yellow"),
