@@ -233,7 +233,7 @@ impl DetectorConfig {
                          letter_px_per_unit, chirality, angle_step_deg, min_letter_iou, \
                          max_height_step, chroma_sigma, brightness_ratio, max_color_distance, \
                          pixel_size_m, raised_margin_m, split_raised, fallback_min_area_px, \
-                         fallback_min_height_m"
+                         fallback_min_height_m, white_balance, despeckle"
                     )));
                 }
             }
