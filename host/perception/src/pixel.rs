@@ -111,3 +111,57 @@ impl Detector for PixelDetector {
         Ok(self.detect_image(&observation.image, labels)?)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table(w: u32, h: u32) -> RgbdImage {
+        RgbdImage {
+            width: w,
+            height: h,
+            rgb: [105u8, 105, 110].repeat((w * h) as usize),
+            depth: vec![0.0; (w * h) as usize],
+        }
+    }
+
+    #[test]
+    fn the_wrapper_checks_its_inputs_and_settings() {
+        let mut d = PixelDetector::default();
+        let labels = vec!["yellow bowl".to_string(), "letter O".to_string()];
+        // An empty table: nothing found, no error.
+        assert!(d.detect_image(&table(32, 24), &labels).unwrap().is_empty());
+        // A yellow square of bowl size is the yellow bowl, centred where it is.
+        let mut img = table(64, 64);
+        for y in 10..40 {
+            for x in 20..50 {
+                let i = (y * 64 + x) as usize;
+                img.rgb[3 * i..3 * i + 3].copy_from_slice(&[237, 201, 72]);
+                img.depth[i] = 0.01;
+            }
+        }
+        let found = d.detect_image(&img, &labels).unwrap();
+        assert_eq!(found.len(), 1);
+        assert_eq!(found[0].label, "yellow bowl");
+        assert_eq!((found[0].centre.x, found[0].centre.y), (35.0, 25.0));
+        assert_eq!(found[0].bbox.min, Point { x: 20.0, y: 10.0 });
+        // Bad frames, labels and settings are errors that say what is wrong.
+        let mut bad = table(8, 8);
+        bad.depth.pop();
+        assert!(matches!(
+            d.detect_image(&bad, &labels),
+            Err(PerceptionError::BadFrame(_))
+        ));
+        let e = d
+            .detect_image(&img, &["purple-ish thing".to_string()])
+            .unwrap_err();
+        assert!(e.to_string().contains("purple-ish thing"), "{e}");
+        assert!(d.configure("bowl_min_area_px = 2000").is_ok());
+        assert!(
+            d.detect_image(&img, &labels).unwrap().is_empty(),
+            "900 px is no bowl now"
+        );
+        assert!(d.configure("chirality = sideways").is_err());
+        assert_eq!(d.info().name, "pixel");
+    }
+}
