@@ -597,42 +597,67 @@ impl PixelDetectorCore {
                 letter: ch,
             });
         }
-        // Edge-on letters: colour alone, for labels still unanswered.
+        // Colour alone, for coloured labels still unanswered: an edge-on
+        // letter (no silhouette), or a bowl mostly covered by letters (too
+        // little of it shows to be bowl-sized; its pieces are gathered).
         if cfg.fallback_min_area_px > 0 {
             for (li, l) in labels.iter().enumerate() {
                 let Some(color) = l.color else { continue };
-                if label_used[li] || l.kind != LabelKind::Letter {
+                if label_used[li] {
                     continue;
                 }
+                let bowl = l.kind == LabelKind::Bowl;
                 let pick = (0..comps.len())
                     .filter(|&ci| {
                         let c = &comps[ci];
                         !comp_used[ci]
                             && colors[c.class] == color
                             && c.area() < cfg.bowl_min_area_px
-                            && c.area() >= cfg.fallback_min_area_px
-                            && c.mean_height >= cfg.fallback_min_height_m
+                            && if bowl {
+                                c.area() >= cfg.bowl_min_area_px / 4
+                            } else {
+                                c.area() >= cfg.fallback_min_area_px
+                                    && c.mean_height >= cfg.fallback_min_height_m
+                            }
                             && !self.clearly_another_letter(c, img.width, l.letter)
                     })
                     .max_by_key(|&ci| comps[ci].area());
-                if let Some(ci) = pick {
-                    label_used[li] = true;
-                    comp_used[ci] = true;
-                    let c = &comps[ci];
-                    out.push(Found {
-                        label: li,
-                        centre: c.centroid,
-                        bbox: [
-                            c.bbox[0] as f32,
-                            c.bbox[1] as f32,
-                            c.bbox[2] as f32,
-                            c.bbox[3] as f32,
-                        ],
-                        // Colour and height only: a low confidence.
-                        score: 0.25,
-                        letter: l.letter,
-                    });
+                let Some(ci) = pick else { continue };
+                label_used[li] = true;
+                comp_used[ci] = true;
+                let mut found = comps[ci].clone();
+                if bowl {
+                    // Pieces of the same bowl lie within its diameter.
+                    let reach =
+                        2.0 * cfg.bowl_envelope.last().map_or(0.06, |p| p[0]) / cfg.pixel_size_m;
+                    let mut pixels = found.pixels.clone();
+                    for cj in 0..comps.len() {
+                        let c = &comps[cj];
+                        if !comp_used[cj]
+                            && colors[c.class] == color
+                            && c.area() < cfg.bowl_min_area_px
+                            && centre_error(c.centroid, found.centroid) <= reach
+                            && !self.clearly_another_letter(c, img.width, None)
+                        {
+                            comp_used[cj] = true;
+                            pixels.extend_from_slice(&c.pixels);
+                        }
+                    }
+                    found = Component::from_pixels(found.class, pixels, img.width, img.depth);
                 }
+                out.push(Found {
+                    label: li,
+                    centre: found.centroid,
+                    bbox: [
+                        found.bbox[0] as f32,
+                        found.bbox[1] as f32,
+                        found.bbox[2] as f32,
+                        found.bbox[3] as f32,
+                    ],
+                    // Colour (and height) only: a low confidence.
+                    score: 0.25,
+                    letter: l.letter,
+                });
             }
         }
         out.sort_by_key(|f| f.label);
@@ -885,6 +910,43 @@ mod tests {
             found.iter().all(|d| d.label != 0 || d.score < 0.6),
             "{found:?}"
         );
+    }
+
+    #[test]
+    fn a_bowl_mostly_covered_by_other_objects_is_gathered_from_its_pieces() {
+        let det = PixelDetectorCore::default();
+        let mut f = Frame::new(96);
+        f.bowl([48.0, 48.0], 21.5, "green");
+        // Cover the middle band with two tall blue blocks: the bowl shows
+        // as two pieces, neither bowl-sized.
+        let blue = PALETTE[color_index("blue").unwrap()].rgb;
+        for y in 20..76 {
+            for x in 36..60 {
+                f.paint(y * 96 + x, blue, 0.95, 0.06);
+            }
+        }
+        let green = PALETTE[color_index("green").unwrap()].rgb;
+        let (mut sx, mut sy, mut n) = (0.0, 0.0, 0.0);
+        for i in 0..96 * 96 {
+            let p = [f.rgb[3 * i], f.rgb[3 * i + 1], f.rgb[3 * i + 2]];
+            if p != [128, 124, 118]
+                && p[1] > p[2]
+                && (p[1] as f32 / p[2] as f32 - green[1] as f32 / green[2] as f32).abs() < 0.3
+            {
+                sx += (i % 96) as f32 + 0.5;
+                sy += (i / 96) as f32 + 0.5;
+                n += 1.0;
+            }
+        }
+        let img = ImageView::new(96, 96, &f.rgb, &f.depth).unwrap();
+        let found = det.detect(&img, &labels(&["green bowl"]));
+        assert_eq!(found.len(), 1, "{found:?}");
+        assert!(
+            centre_error(found[0].centre, [sx / n, sy / n]) < 1.0,
+            "{found:?} vs {:?}",
+            [sx / n, sy / n]
+        );
+        assert_eq!(found[0].score, 0.25);
     }
 
     #[test]
