@@ -77,6 +77,13 @@ pub struct GenerateArgs {
     /// `authored` (the hand-written offline answers, to rebuild the shipped cassettes).
     #[arg(long, default_value = "live")]
     pub llm: String,
+    /// Base URL of the OpenAI-compatible server (default: `$OPENAI_BASE_URL`,
+    /// else OpenAI's); the key always comes from `$OPENAI_API_KEY`.
+    #[arg(long)]
+    pub base_url: Option<String>,
+    /// Whole-request timeout of live calls, seconds.
+    #[arg(long, default_value_t = 120)]
+    pub timeout_s: u64,
     /// Model name (default: `$OPENAI_MODEL`, else the offline answers' name).
     #[arg(long)]
     pub model: Option<String>,
@@ -207,7 +214,14 @@ fn generate(args: GenerateArgs) -> anyhow::Result<ExitCode> {
 
     let backend = || -> anyhow::Result<Box<dyn Backend>> {
         Ok(match args.llm.as_str() {
-            "live" => Box::new(ChatClient::new(ClientConfig::from_env())?),
+            "live" => {
+                let mut cfg = ClientConfig::from_env();
+                if let Some(url) = &args.base_url {
+                    cfg.base_url = url.clone();
+                }
+                cfg.timeout = std::time::Duration::from_secs(args.timeout_s);
+                Box::new(ChatClient::new(cfg)?)
+            }
             "authored" => Box::new(AuthoredBackend::new(
                 &prompts.dir().join("cassettes/authored"),
                 task,
