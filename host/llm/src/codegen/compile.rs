@@ -23,7 +23,7 @@ use super::screen::{Rejection, screen};
 pub const PRELUDE_LINE: &str = "use explorllm_policy_sdk::prelude::*;";
 
 /// Version of the way sources are inserted into the template; part of the cache key.
-pub const TEMPLATE_LAYOUT_VERSION: u32 = 1;
+pub const TEMPLATE_LAYOUT_VERSION: u32 = 2;
 
 /// One candidate's three generated files.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
@@ -204,12 +204,17 @@ impl Builder {
             .prefix("explorllm-policy-")
             .tempdir()
             .map_err(|e| CompileError::Setup(format!("cannot make a temporary directory: {e}")))?;
-        self.write_workspace(dir.path(), sources)?;
-        self.run_cargo(dir.path())?;
+        // A package name per source hash gives every build its own output
+        // file, so two processes sharing the target directory cannot copy
+        // each other's component.
+        let package = format!("explorllm-policy-{}", &hash[..16]);
+        self.write_workspace(dir.path(), sources, &package)?;
+        self.run_cargo(dir.path(), &package)?;
         let out = self
             .cfg
             .target_dir
-            .join("wasm32-wasip2/release/explorllm_policy_template.wasm");
+            .join("wasm32-wasip2/release")
+            .join(format!("{}.wasm", package.replace('-', "_")));
         std::fs::create_dir_all(&self.cfg.cache_dir).map_err(|e| {
             CompileError::Setup(format!(
                 "cannot create {}: {e}",
@@ -230,7 +235,12 @@ impl Builder {
 
     /// Lays out the build: a root manifest (workspace, profile), the copied
     /// template with absolute paths to the SDKs, the generated files, the lock file.
-    fn write_workspace(&self, dir: &Path, sources: &Sources) -> Result<(), CompileError> {
+    fn write_workspace(
+        &self,
+        dir: &Path,
+        sources: &Sources,
+        package: &str,
+    ) -> Result<(), CompileError> {
         let io = |what: &str, e: std::io::Error| CompileError::Setup(format!("{what}: {e}"));
         let plugins = std::fs::canonicalize(&self.cfg.plugins_dir)
             .map_err(|e| io("cannot resolve the plugins directory", e))?;
@@ -249,6 +259,10 @@ impl Builder {
             std::fs::read_to_string(&p).map_err(|e| io(&format!("cannot read {}", p.display()), e))
         };
         let manifest = read(template.join("Cargo.toml"))?
+            .replace(
+                "name = \"explorllm-policy-template\"",
+                &format!("name = \"{package}\""),
+            )
             .replace("path = \"../sdk\"", &format!("path = \"{sdk}\""))
             .replace("path = \"../../host/api\"", &format!("path = \"{api}\""))
             .replace(
@@ -286,7 +300,7 @@ impl Builder {
         Ok(())
     }
 
-    fn run_cargo(&self, dir: &Path) -> Result<(), CompileError> {
+    fn run_cargo(&self, dir: &Path, package: &str) -> Result<(), CompileError> {
         let mut cmd = Command::new(cargo_program());
         cmd.current_dir(dir)
             .args([
@@ -297,7 +311,7 @@ impl Builder {
                 "--release",
                 "--message-format=short",
                 "-p",
-                "explorllm-policy-template",
+                package,
             ])
             .env_clear()
             .env("CARGO_TARGET_DIR", &self.cfg.target_dir)
