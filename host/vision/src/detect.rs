@@ -97,10 +97,12 @@ pub const SIM_BOWL_ENVELOPE: [[f32; 2]; 11] = [
 ];
 
 /// Silhouette IoU above which a component is taken to be that letter and
-/// not an edge-on view of another. Flat letters in the simulator's frames
-/// match their own silhouette at 0.85–0.98; the thin strip of an edge-on
-/// letter matches thin letters (L, T) at up to ~0.6.
-pub const CLEARLY_A_LETTER_IOU: f32 = 0.7;
+/// not an edge-on or tilted view of another. Flat letters in the
+/// simulator's frames match their own silhouette at 0.85–0.98; the thin
+/// strip of an edge-on letter matches thin letters (L, T) at up to ~0.6,
+/// and a letter tilted on a bowl's rim, foreshortened, matches others at
+/// up to ~0.7 (a G on a rim matched E at 0.70).
+pub const CLEARLY_A_LETTER_IOU: f32 = 0.8;
 
 /// The envelope's height at `r` metres, `None` beyond its last radius.
 fn envelope_at(env: &[[f32; 2]], r: f32) -> Option<f32> {
