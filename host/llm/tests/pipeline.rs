@@ -334,3 +334,29 @@ fn record_then_replay_and_a_miss_names_the_key() {
         other => panic!("expected a replay miss, got {other:?}"),
     }
 }
+
+#[test]
+fn a_build_past_its_time_limit_is_killed_and_reported() {
+    let mut cfg = BuildConfig::for_repo(&repo());
+    cfg.timeout = std::time::Duration::from_millis(50);
+    let builder = Builder::new(cfg).unwrap();
+    let stamp = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos();
+    let sources = explorllm_llm::codegen::compile::Sources {
+        high_level: format!("{GOOD_HIGH}\n// {stamp}\n"),
+        pick: GOOD_PICK.into(),
+        place: GOOD_PLACE.into(),
+    };
+    let start = std::time::Instant::now();
+    let err = builder.build(&sources).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            explorllm_llm::codegen::compile::CompileError::Timeout(_)
+        ),
+        "{err:?}"
+    );
+    assert!(start.elapsed() < std::time::Duration::from_secs(5));
+}

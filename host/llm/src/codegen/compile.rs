@@ -332,7 +332,7 @@ impl Builder {
                 cmd.env(key, v);
             }
         }
-        #[cfg(unix)]
+        #[cfg(target_os = "linux")]
         {
             use std::os::unix::process::CommandExt;
             cmd.process_group(0);
@@ -417,16 +417,28 @@ fn cargo_program() -> PathBuf {
 }
 
 fn kill_group(child: &mut std::process::Child) {
-    #[cfg(unix)]
-    {
-        // The child leads its own process group: kill rustc with it.
+    let pid = child.id();
+    // The child was spawned as the leader of its own process group: kill
+    // the group (cargo and its rustc children), but only after checking
+    // that the group is really the child's, and with `--` so that the
+    // negative id cannot be read as an option (procps `kill -KILL -N`
+    // without `--` misparses N and can signal every process).
+    if pid > 1 && process_group_of(pid) == Some(pid) {
         let _ = Command::new("kill")
-            .args(["-KILL", &format!("-{}", child.id())])
+            .args(["-s", "KILL", "--", &format!("-{pid}")])
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .status();
     }
     let _ = child.kill();
+}
+
+/// The process group of `pid`, from `/proc/PID/stat` (Linux); `None` elsewhere.
+fn process_group_of(pid: u32) -> Option<u32> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // Fields after the parenthesised command name: state, ppid, pgrp, ...
+    let rest = &stat[stat.rfind(')')? + 1..];
+    rest.split_whitespace().nth(2)?.parse().ok()
 }
 
 fn tail(text: &str, n: usize) -> String {
