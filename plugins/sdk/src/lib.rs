@@ -164,11 +164,11 @@ macro_rules! export_sim_backend {
                 }
                 fn step(action: wit::SimAction) -> Result<wit::StepResult, String> {
                     __with(|p| p.step(&action.conv()))
-                .map(|o| o.conv())
+                        .map(|o| o.conv())
                         .map_err(err)
                 }
             }
-            $crate::sim_backend::__export_world!(__Export with_types_in $crate::sim_backend);
+    $crate::sim_backend::__export_world!(__Export with_types_in $crate::sim_backend);
         };
     };
 }
@@ -265,10 +265,10 @@ macro_rules! export_algorithm {
                     __with(|p| p.save_state()).map_err(err)
                 }
                 fn load_state(state: Vec<u8>) -> Result<(), String> {
-            __with(|p| p.load_state(&state)).map_err(err)
+                    __with(|p| p.load_state(&state)).map_err(err)
                 }
             }
-            $crate::rl_algorithm::__export_world!(__Export with_types_in $crate::rl_algorithm);
+    $crate::rl_algorithm::__export_world!(__Export with_types_in $crate::rl_algorithm);
         };
     };
 }
