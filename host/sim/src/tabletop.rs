@@ -102,7 +102,33 @@ pub struct SuctionProbe {
 
 /// The native rapier3d tabletop, a [`SimBackend`].
 ///
-/// Object order is fixed: the three letters, then the three bowls.
+/// Object order is fixed: the three letters, then the three bowls. Letters
+/// take the three colours of the bowls in a random order, so every letter
+/// has a same-colour bowl (the long task).
+///
+/// A step executes one primitive with a floating suction tool:
+/// - pick: rays over the suction footprint find the first contact; suction
+///   attaches only to a letter and only if more than `suction_threshold` of
+///   the footprint rests on it there (so the O's hole fails); the letter is
+///   lifted to `lift_height_m` and the rest of the scene settles;
+/// - place: the held letter moves above the point (keeping its offset from
+///   the tip), is lowered by a shape cast until it would touch something,
+///   released, and the scene settles.
+///
+/// A pick while holding or a place with an empty cup does nothing (wrong
+/// primitive). The action aims at the object under the point in the last
+/// mask, or at the nearest object centre (pick) / bowl centre (place).
+///
+/// Rewards (DESIGN.md §3, constants in [`crate::task`]): short task — pick:
+/// −0.1 if more than 20 px from the goal letter, −0.1 if it did not attach;
+/// place: −0.2·min(d/100 px, 1)² for distance d to the goal bowl; wrong
+/// primitive −0.2; +1 on success. Long task: −0.1 per letter not in its bowl
+/// after the step, +1 on success. Errors: high-level for the wrong primitive
+/// or object (wrong letter, wrong bowl colour, picking a bowl); low-level for
+/// the right primitive and object that failed (no attach, missed the bowl).
+///
+/// After success (terminated) or the step limit (truncated) `step` refuses
+/// until the next `reset`.
 pub struct RapierTabletop {
     settings: SimSettings,
     camera: Camera,
@@ -738,7 +764,26 @@ fn attach(ep: &mut Episode, index: usize, tip: Vector, lift: f32) {
     );
     b.set_position(lifted, true);
     ep.held = Some(Held { index, offset });
-    ep.world.wake_up_all(true);
+    wake_near(ep, index, pose.translation);
+}
+
+/// Wakes the letters that may touch letter `index` at (or coming from)
+/// `at`: those whose footprints overlap its own. Everything else stays
+/// asleep, so settling costs only what moves.
+fn wake_near(ep: &mut Episode, index: usize, at: Vector) {
+    let r = ep.objects[index].model.radius_xy;
+    for (i, o) in ep.objects.iter().enumerate() {
+        if i == index || o.kind != ObjectKind::Letter {
+            continue;
+        }
+        let b = &mut ep.world.bodies[o.body];
+        let t = b.translation();
+        if ((t.x - at.x).powi(2) + (t.y - at.y).powi(2)).sqrt()
+            < r + o.model.radius_xy + SPAWN_MARGIN
+        {
+            b.wake_up(true);
+        }
+    }
 }
 
 /// Moves the held letter above `(x, y)`, lowers it until it touches
@@ -775,7 +820,7 @@ fn release(ep: &mut Episode, x: f32, y: f32, lift: f32) {
     b.set_position(placed, true);
     b.set_linvel(Vector::ZERO, true);
     b.set_angvel(Vector::ZERO, true);
-    ep.world.wake_up_all(true);
+    wake_near(ep, held.index, placed.translation);
 }
 
 /// Steps physics until every letter rests (or `cap` substeps); returns the
