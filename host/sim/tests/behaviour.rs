@@ -455,3 +455,24 @@ fn camera_noise_changes_pixels_but_not_the_scene() {
     let c = noisy.reset(4, &sh()).unwrap();
     assert_eq!(b.image, c.image);
 }
+
+#[test]
+fn picking_the_wrong_letter_is_a_high_level_error() {
+    let mut sim = RapierTabletop::new().unwrap();
+    let obs = sim.reset(6, &sh()).unwrap();
+    let goal = obs.goal.pick.unwrap() as usize;
+    let other = (goal + 1) % 3;
+    let r = sim.step(&pick(pickable_point(&sim, &obs, other))).unwrap();
+    assert!(
+        r.info.attached,
+        "the other letter is picked up all the same"
+    );
+    assert_eq!(r.observation.holding, Some(other as u32));
+    assert_eq!(r.info.error, StepError::HighLevel);
+    assert!(r.info.shaped_reward <= 0.0);
+    // And picking again while holding is the wrong primitive.
+    let r = sim.step(&pick(obs.objects[goal].centre)).unwrap();
+    assert_eq!(r.info.error, StepError::HighLevel);
+    assert!((r.info.shaped_reward + 0.2).abs() < 1e-6);
+    assert_eq!(r.observation.holding, Some(other as u32));
+}
