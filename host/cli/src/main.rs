@@ -4,12 +4,13 @@
 //! prints results and draws progress. Each command family lives in its own
 //! module.
 
+mod eval_cmd;
+mod frames_cmd;
 mod perception_cmd;
 mod plugins_cmd;
 mod policies_cmd;
 mod sac_cmd;
 mod sim_cmd;
-mod eval_cmd;
 mod sweep_cmd;
 mod train_cmd;
 
@@ -34,18 +35,20 @@ enum Command {
     /// Generate, build, evaluate and select LLM-written exploration policies.
     #[command(subcommand)]
     Policies(policies_cmd::PoliciesCommand),
+    /// Detect the objects of one scene and draw the detections to PNG.
+    Detect(perception_cmd::DetectArgs),
+    /// Precision, recall and centre error of a detector over generated scenes.
+    EvalDetector(perception_cmd::EvalDetectorArgs),
     /// Train an ExploRLLM agent (Algorithm 1 over the configured plugins).
     Train(train_cmd::TrainArgs),
+    /// Render episodes of the exploration policy with its affordance maps overlaid (PNG).
+    Frames(frames_cmd::FramesArgs),
     /// Evaluate a checkpoint or a baseline; one JSON line last.
     Eval(eval_cmd::EvalArgs),
     /// Train over a grid of epsilon values and seeds (local workers or Slurm).
     Sweep(sweep_cmd::SweepArgs),
     /// Tables and curves of a sweep folder.
     Report(sweep_cmd::ReportArgs),
-    /// Detect the objects of one scene and draw the detections to PNG.
-    Detect(perception_cmd::DetectArgs),
-    /// Precision, recall and centre error of a detector over generated scenes.
-    EvalDetector(perception_cmd::EvalDetectorArgs),
     /// Benchmarks; each prints one JSON line last.
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -71,6 +74,7 @@ fn main() -> std::process::ExitCode {
         Command::EvalDetector(args) => perception_cmd::eval_detector(args),
         Command::Train(args) => train_cmd::run(args),
         Command::Eval(args) => eval_cmd::run(args),
+        Command::Frames(args) => frames_cmd::run(args),
         Command::Sweep(args) => sweep_cmd::run(args),
         Command::Report(args) => sweep_cmd::report(args),
         Command::Bench(BenchCommand::Env(args)) => sim_cmd::bench_env(args),

@@ -10,6 +10,7 @@
 //! - [`env`]: simulator + detector + perception; [`train`]: the training loop.
 //! - [`tfevents`], [`logs`], [`checkpoint`]: what a run writes.
 //! - [`eval`]: evaluation and the baselines; [`planner`]: LH → SH commands.
+//! - [`frames`]: episode frames with the affordance maps overlaid, as PNG.
 //! - [`sweep`], [`stats`], [`report`], [`plot`]: experiments over ε and seeds.
 //! - [`builtins`]: the other crates' plugins under their config names.
 //! - [`toy`]: small, fast, real plugins for tests and debugging.
@@ -22,6 +23,7 @@ pub mod env;
 pub mod error;
 pub mod eval;
 pub mod explore;
+pub mod frames;
 pub mod logs;
 pub mod perception;
 pub mod planner;

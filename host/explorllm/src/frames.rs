@@ -1,0 +1,228 @@
+//! Rendered episode frames for people: the simulator's top-down RGB frame
+//! with the exploration policy's low-level affordance map laid over the
+//! chosen object's crop, the crop's outline, and the point the host sampled
+//! from the map. One PNG per step, captioned with what was done and how it went.
+
+use std::path::{Path, PathBuf};
+
+use explorllm_api::{AffordanceMap, CROP_SIZE, ExplorationPolicy, Primitive, RgbdImage, StepError};
+use plotters::prelude::*;
+use rand_chacha::ChaCha8Rng;
+
+use crate::affordance::{RepairCounts, sample_point};
+use crate::config::ExperimentConfig;
+use crate::env::Env;
+use crate::error::{Error, Result};
+use crate::plugins::Registry;
+use crate::rng::{derive_seed, stream};
+use crate::train::build_env;
+
+/// Height of the caption band above the frame, pixels.
+const CAPTION_PX: u32 = 28;
+
+/// Colour of a normalised affordance value `t ∈ [0, 1]`: dark red through
+/// orange to pale yellow (an "inferno"-like ramp that stays visible on the
+/// grey table and the coloured objects).
+fn ramp(t: f32) -> (u8, u8, u8) {
+    let t = t.clamp(0.0, 1.0);
+    let r = (80.0 + 175.0 * (t * 2.0).min(1.0)) as u8;
+    let g = (255.0 * (t * 1.4 - 0.3).clamp(0.0, 1.0)) as u8;
+    let b = (220.0 * (t * 2.5 - 1.5).clamp(0.0, 1.0)) as u8;
+    (r, g, b)
+}
+
+/// One step of a rendered episode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderedStep {
+    /// The PNG written.
+    pub path: PathBuf,
+    /// The caption drawn above the frame.
+    pub caption: String,
+}
+
+/// Draws `img` with `map` over the crop whose top-left pixel is `origin`, the
+/// sampled crop point `(u, v)`, and `caption`, scaled up `scale`×, to `path`.
+fn draw_frame(
+    img: &RgbdImage,
+    origin: (i64, i64),
+    map: &AffordanceMap,
+    point: (f32, f32),
+    caption: &str,
+    scale: u32,
+    path: &Path,
+) -> Result<()> {
+    crate::plot::ensure_font();
+    let (w, h) = (img.width, img.height);
+    let (ox, oy) = origin;
+    let max = map
+        .values
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite())
+        .fold(0.0f32, f32::max);
+    let value_at = |x: i64, y: i64| -> Option<f32> {
+        let (cx, cy) = (x - ox, y - oy);
+        let n = CROP_SIZE as i64;
+        if !(0..n).contains(&cx) || !(0..n).contains(&cy) || max <= 0.0 {
+            return None;
+        }
+        let v = *map.values.get((cy * n + cx) as usize)?;
+        (v.is_finite() && v > 0.0).then_some(v / max)
+    };
+    let err = |e: &dyn std::fmt::Display| {
+        Error::io(
+            "cannot draw the frame",
+            path,
+            std::io::Error::other(e.to_string()),
+        )
+    };
+    let root = BitMapBackend::new(path, (w * scale, h * scale + CAPTION_PX)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    for y in 0..h {
+        for x in 0..w {
+            let i = (y * w + x) as usize * 3;
+            let (mut r, mut g, mut b) = (
+                f32::from(img.rgb[i]),
+                f32::from(img.rgb[i + 1]),
+                f32::from(img.rgb[i + 2]),
+            );
+            if let Some(t) = value_at(i64::from(x), i64::from(y)) {
+                let (hr, hg, hb) = ramp(t);
+                let a = 0.25 + 0.55 * t;
+                r = r * (1.0 - a) + f32::from(hr) * a;
+                g = g * (1.0 - a) + f32::from(hg) * a;
+                b = b * (1.0 - a) + f32::from(hb) * a;
+            }
+            let c = RGBColor(r as u8, g as u8, b as u8);
+            let (px, py) = ((x * scale) as i32, (y * scale + CAPTION_PX) as i32);
+            root.draw(&Rectangle::new(
+                [(px, py), (px + scale as i32, py + scale as i32)],
+                c.filled(),
+            ))
+            .map_err(|e| err(&e))?;
+        }
+    }
+    let s = scale as i32;
+    let top = CAPTION_PX as i32;
+    let (x0, y0) = (ox as i32 * s, oy as i32 * s + top);
+    let side = CROP_SIZE as i32 * s;
+    root.draw(&Rectangle::new(
+        [(x0, y0), (x0 + side, y0 + side)],
+        WHITE.stroke_width(1),
+    ))
+    .map_err(|e| err(&e))?;
+    let (px, py) = (
+        ((ox as f32 + point.0) * scale as f32) as i32,
+        ((oy as f32 + point.1) * scale as f32) as i32 + top,
+    );
+    let cyan = RGBColor(0, 230, 255);
+    for (a, b) in [((px - 6, py), (px + 6, py)), ((px, py - 6), (px, py + 6))] {
+        root.draw(&PathElement::new(vec![a, b], cyan.stroke_width(2)))
+            .map_err(|e| err(&e))?;
+    }
+    root.draw(&Text::new(
+        caption.to_string(),
+        (6, 6),
+        ("sans-serif", 15).into_font().color(&BLACK),
+    ))
+    .map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
+/// Runs `episodes` episodes of the exploration policy alone (as CaP does)
+/// and writes one PNG per step into `out`, named `episode{k}-step{t}.png`.
+/// Frames show the state *before* each action, with the map the policy made
+/// for it and the point sampled from it; the caption tells the outcome.
+pub fn render_policy_episodes(
+    env: &mut Env,
+    policy: &mut dyn ExplorationPolicy,
+    episodes: u32,
+    seed: u64,
+    scale: u32,
+    out: &Path,
+) -> Result<Vec<RenderedStep>> {
+    std::fs::create_dir_all(out)
+        .map_err(|e| Error::io("cannot create the frames folder", out, e))?;
+    let mut rng: ChaCha8Rng = stream(seed, "frames");
+    let mut repairs = RepairCounts::default();
+    let mut written = Vec::new();
+    for k in 0..episodes {
+        env.reset(derive_seed(seed, "frames-episode", u64::from(k)))?;
+        let max = env.task().max_steps;
+        for t in 0..max {
+            let state = env.policy_state();
+            let hl = policy
+                .high_level(&state)
+                .map_err(|e| Error::plugin("policy.high_level", e))?;
+            let slot = hl.object as usize;
+            if slot >= env.perceived().objects.len() || !env.perceived().objects[slot].present {
+                return Err(Error::Usage(format!(
+                    "the policy chose object {slot}, which is not detected in episode {k} step {t}"
+                )));
+            }
+            let map = policy
+                .low_level(&state, hl, &env.perceived().crops[slot])
+                .map_err(|e| Error::plugin("policy.low_level", e))?;
+            let (u, v) = sample_point(&map, &mut rng, &mut repairs);
+            let residual = env.perceived().crop_point_to_residual(slot, u, v);
+            let action = env.perception().encode(hl.primitive, hl.object, residual);
+            let label = env.perceived().objects[slot].label.clone();
+            // The frame shows what the policy saw, so keep it before stepping.
+            let image = env.observation().image.clone();
+            let origin = env.perceived().crop_origins[slot];
+            let step = env.step(&action)?;
+            let r = &step.result;
+            let outcome = if r.info.success {
+                "task done"
+            } else {
+                match r.info.error {
+                    StepError::None if hl.primitive == Primitive::Pick && r.info.attached => {
+                        "attached"
+                    }
+                    StepError::None => "ok",
+                    StepError::LowLevel => "low-level error",
+                    StepError::HighLevel => "high-level error",
+                }
+            };
+            let verb = match hl.primitive {
+                Primitive::Pick => "pick",
+                Primitive::Place => "place in",
+            };
+            let caption = format!(
+                "episode {k} step {t}: {verb} {label}: {outcome} (reward {:+.2})",
+                r.reward
+            );
+            let path = out.join(format!("episode{k}-step{t}.png"));
+            draw_frame(&image, origin, &map, (u, v), &caption, scale, &path)?;
+            written.push(RenderedStep { path, caption });
+            if r.terminated || r.truncated {
+                break;
+            }
+        }
+    }
+    Ok(written)
+}
+
+/// Loads `config`, builds its environment and exploration policy, and
+/// renders `episodes` episodes of the policy into `out` (see
+/// [`render_policy_episodes`]).
+pub fn render_from_config(
+    config: &ExperimentConfig,
+    registry: &Registry,
+    episodes: u32,
+    seed: u64,
+    scale: u32,
+    out: &Path,
+) -> Result<Vec<RenderedStep>> {
+    let mut task = config.task.train_task();
+    task.max_steps = config.task.eval_steps(config.task.task);
+    let detector = config
+        .eval
+        .detector
+        .clone()
+        .unwrap_or(config.detector.clone());
+    let mut env = build_env(config, registry, task, &detector)?;
+    let mut policy = registry.policy(&config.policy.plugin, &config.policy.settings_text(&[]))?;
+    render_policy_episodes(&mut env, policy.as_mut(), episodes, seed, scale, out)
+}
