@@ -33,7 +33,7 @@ pub const OFFLINE_MODEL: &str = "offline-authored";
 #[derive(clap::Subcommand, Debug)]
 pub enum PoliciesCommand {
     /// Generate, build, evaluate and select exploration-policy candidates.
-    Generate(GenerateArgs),
+    Generate(Box<GenerateArgs>),
     /// Render the example images of the low-level prompts (`prompts/images/`)
     /// with the simulator. Changing them changes every low-level request key:
     /// re-record the cassettes afterwards.
@@ -135,7 +135,7 @@ fn repo_root(arg: &Option<PathBuf>) -> PathBuf {
 /// Runs a `policies` subcommand.
 pub fn run(cmd: PoliciesCommand) -> anyhow::Result<ExitCode> {
     match cmd {
-        PoliciesCommand::Generate(args) => generate(args),
+        PoliciesCommand::Generate(args) => generate(*args),
         PoliciesCommand::PromptImages(args) => prompt_images(args),
     }
 }
