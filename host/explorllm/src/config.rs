@@ -390,9 +390,14 @@ impl ExperimentConfig {
             source,
         })?;
         let mut config = Self::parse(&text, path)?;
-        if let Some(dir) = path.parent() {
-            config.resolve_paths(dir);
-        }
+        // Resolve against an absolute folder, so that the run's own copy of
+        // the config (written elsewhere) still names the same files.
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        let dir = std::path::absolute(dir).unwrap_or_else(|_| dir.to_path_buf());
+        config.resolve_paths(&dir);
         Ok(config)
     }
 

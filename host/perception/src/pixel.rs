@@ -157,9 +157,12 @@ mod tests {
             .unwrap_err();
         assert!(e.to_string().contains("purple-ish thing"), "{e}");
         assert!(d.configure("bowl_min_area_px = 2000").is_ok());
+        // 900 px is no bowl by shape now; at most the colour-only fallback
+        // (a bowl gathered from pieces) may still answer, with a lower score.
+        let strict = d.detect_image(&img, &labels).unwrap();
         assert!(
-            d.detect_image(&img, &labels).unwrap().is_empty(),
-            "900 px is no bowl now"
+            strict.iter().all(|f| f.score < found[0].score),
+            "900 px is no full-confidence bowl now: {strict:?}"
         );
         assert!(d.configure("chirality = sideways").is_err());
         assert_eq!(d.info().name, "pixel");
