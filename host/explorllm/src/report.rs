@@ -13,7 +13,9 @@
 //! Quantities: *training return* of a run is the mean return of its last
 //! `train.window` episodes (paper Table 2 reports the return at the end of
 //! the post-warm-up budget); *final success* is the run's final evaluation;
-//! *steps to 0.8* is the first periodic evaluation step with success ≥ 0.8;
+//! *steps to 0.8* is the first periodic evaluation step with success ≥ 0.8
+//! (a run that never gets there counts as its full length: a censored value,
+//! so the table marks it as a lower bound);
 //! *eval AUC* is the mean periodic evaluation success over the run (higher =
 //! faster convergence). Each is aggregated over seeds as mean ± sample std
 //! and as IQM with a 95 % bootstrap interval.
@@ -426,7 +428,7 @@ pub fn markdown(rep: &Report, name: &str) -> String {
         }
         md.push('\n');
     }
-    md.push_str("\n## Table 2: training return and convergence per ε\n\n| Explore ε (%) | training return | IQM [95 % CI] | eval AUC | steps to 0.8 |\n|---|---|---|---|---|\n");
+    md.push_str("\n## Table 2: training return and convergence per ε\n\n| Explore ε (%) | training return | IQM [95 % CI] | eval AUC | steps to 0.8 (run length if never reached) |\n|---|---|---|---|---|\n");
     for r in &rep.table2 {
         md.push_str(&format!(
             "| {} | {} | {} | {} | {} |\n",
