@@ -13,7 +13,9 @@
 //!   index out of range or not detected) yields no action; the step falls
 //!   back to the RL policy and the fault is counted.
 
-use explorllm_api::{ACTION_DIM, ExplorationPolicy, HighLevelAction, PluginError, PolicyState};
+use explorllm_api::{
+    ACTION_DIM, AffordanceMap, ExplorationPolicy, HighLevelAction, PluginError, PolicyState,
+};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -85,17 +87,32 @@ pub fn random_action(rng: &mut ChaCha8Rng) -> Vec<f32> {
         .collect()
 }
 
-/// An exploration action: the high level picks `(k, i)`, the residual is
-/// sampled from the low-level map over object `i`'s crop, and the result is
-/// returned in the learner's 9-D encoding (perception's inverse mapping).
-pub fn exploration_action(
+/// One exploration decision in full: what the high level chose, the map the
+/// low level made over the object's crop, the crop point sampled from it, and
+/// the resulting action in the learner's 9-D encoding.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExplorationStep {
+    /// Primitive and object chosen by the high level.
+    pub high_level: HighLevelAction,
+    /// The low level's affordance map over the chosen object's crop.
+    pub map: AffordanceMap,
+    /// The sampled point `(u, v)` in crop pixels (column, row).
+    pub point: (f32, f32),
+    /// The action in the learner's 9-D encoding.
+    pub action: Vec<f32>,
+}
+
+/// An exploration decision: the high level picks `(k, i)`, the residual is
+/// sampled from the low-level map over object `i`'s crop, and the action is
+/// encoded with perception's inverse mapping.
+pub fn exploration_step(
     policy: &mut dyn ExplorationPolicy,
     perception: &dyn Perception,
     perceived: &Perceived,
     state: &PolicyState,
     rng: &mut ChaCha8Rng,
     repairs: &mut RepairCounts,
-) -> Result<(HighLevelAction, Vec<f32>), PluginError> {
+) -> Result<ExplorationStep, PluginError> {
     let hl = policy.high_level(state)?;
     let i = hl.object as usize;
     if i >= perceived.objects.len() || !perceived.objects[i].present {
@@ -110,7 +127,26 @@ pub fn exploration_action(
     let map = policy.low_level(state, hl, &perceived.crops[i])?;
     let (u, v) = sample_point(&map, rng, repairs);
     let residual = perceived.crop_point_to_residual(i, u, v);
-    Ok((hl, perception.encode(hl.primitive, hl.object, residual)))
+    Ok(ExplorationStep {
+        high_level: hl,
+        map,
+        point: (u, v),
+        action: perception.encode(hl.primitive, hl.object, residual),
+    })
+}
+
+/// [`exploration_step`] reduced to what training stores: the high-level
+/// choice and the 9-D action.
+pub fn exploration_action(
+    policy: &mut dyn ExplorationPolicy,
+    perception: &dyn Perception,
+    perceived: &Perceived,
+    state: &PolicyState,
+    rng: &mut ChaCha8Rng,
+    repairs: &mut RepairCounts,
+) -> Result<(HighLevelAction, Vec<f32>), PluginError> {
+    let s = exploration_step(policy, perception, perceived, state, rng, repairs)?;
+    Ok((s.high_level, s.action))
 }
 
 #[cfg(test)]

@@ -9,10 +9,11 @@ use explorllm_api::{AffordanceMap, CROP_SIZE, ExplorationPolicy, Primitive, Rgbd
 use plotters::prelude::*;
 use rand_chacha::ChaCha8Rng;
 
-use crate::affordance::{RepairCounts, sample_point};
+use crate::affordance::RepairCounts;
 use crate::config::ExperimentConfig;
 use crate::env::Env;
 use crate::error::{Error, Result};
+use crate::explore::{ExplorationStep, exploration_step};
 use crate::plugins::Registry;
 use crate::rng::{derive_seed, stream};
 use crate::train::build_env;
@@ -152,21 +153,21 @@ pub fn render_policy_episodes(
         let max = env.task().max_steps;
         for t in 0..max {
             let state = env.policy_state();
-            let hl = policy
-                .high_level(&state)
-                .map_err(|e| Error::plugin("policy.high_level", e))?;
+            let ExplorationStep {
+                high_level: hl,
+                map,
+                point: (u, v),
+                action,
+            } = exploration_step(
+                policy,
+                env.perception(),
+                env.perceived(),
+                &state,
+                &mut rng,
+                &mut repairs,
+            )
+            .map_err(|e| Error::plugin(format!("exploration policy, episode {k} step {t}"), e))?;
             let slot = hl.object as usize;
-            if slot >= env.perceived().objects.len() || !env.perceived().objects[slot].present {
-                return Err(Error::Usage(format!(
-                    "the policy chose object {slot}, which is not detected in episode {k} step {t}"
-                )));
-            }
-            let map = policy
-                .low_level(&state, hl, &env.perceived().crops[slot])
-                .map_err(|e| Error::plugin("policy.low_level", e))?;
-            let (u, v) = sample_point(&map, &mut rng, &mut repairs);
-            let residual = env.perceived().crop_point_to_residual(slot, u, v);
-            let action = env.perception().encode(hl.primitive, hl.object, residual);
             let label = env.perceived().objects[slot].label.clone();
             // The frame shows what the policy saw, so keep it before stepping.
             let image = env.observation().image.clone();
