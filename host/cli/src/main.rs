@@ -64,7 +64,22 @@ enum BenchCommand {
     Plugin(plugins_cmd::BenchPluginArgs),
 }
 
+/// Fixes the worker-thread count in the environment before any thread
+/// starts. candle looks its thread count up on every CPU matrix product,
+/// and without `RAYON_NUM_THREADS` that lookup parses `/proc/cpuinfo` each
+/// time (measured: ~6 % of the training loop's main thread).
+#[allow(unsafe_code)]
+fn pin_thread_count() {
+    if std::env::var_os("RAYON_NUM_THREADS").is_none() {
+        let n = std::thread::available_parallelism().map_or(1, |n| n.get());
+        // SAFETY: called first thing in `main`, before this process starts
+        // any other thread, so nothing can read the environment concurrently.
+        unsafe { std::env::set_var("RAYON_NUM_THREADS", n.to_string()) };
+    }
+}
+
 fn main() -> std::process::ExitCode {
+    pin_thread_count();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Plugins(cmd) => plugins_cmd::run(cmd),

@@ -1,0 +1,144 @@
+//! The README's quick path end to end through the real CLI: generate and
+//! select the offline LLM policies, train the short-horizon ExploRLLM agent
+//! of `examples/sh-quick.toml` (rapier3d simulator, SAC with the paper's
+//! network, the selected policy as a Wasm component) on a budget cut down
+//! to fit a CI test, then evaluate it and the CaP baseline with the pixel
+//! detector. Nothing here is mocked; only the step budget is smaller.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn explorllm(args: &[&str]) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_explorllm"))
+        .args(args)
+        .current_dir(repo())
+        .output()
+        .expect("the explorllm binary runs");
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "explorllm {args:?} failed ({}):\n{stdout}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
+/// The last line of a command's output, parsed as the JSON it must be.
+fn last_json(stdout: &str) -> serde_json::Value {
+    let line = stdout.lines().last().expect("some output");
+    serde_json::from_str(line).unwrap_or_else(|e| panic!("last line is not JSON ({e}): {line}"))
+}
+
+#[test]
+fn quick_example_generates_trains_and_evaluates() {
+    let tmp = tempfile::tempdir().unwrap();
+    let policies = tmp.path().join("policies");
+    let policies_s = policies.to_str().unwrap();
+    explorllm(&[
+        "policies",
+        "generate",
+        "--task",
+        "sh",
+        "--candidates",
+        "2",
+        "--episodes",
+        "4",
+        "--out",
+        policies_s,
+    ]);
+    let selected = policies.join("selected.wasm");
+    assert!(selected.is_file(), "no selected policy in {policies_s}");
+
+    // The quick example, with the budget cut so the test takes a minute.
+    let text = std::fs::read_to_string(repo().join("examples/sh-quick.toml")).unwrap();
+    let mut cfg: toml::Table = text.parse().unwrap();
+    let set = |cfg: &mut toml::Table, table: &str, key: &str, v: toml::Value| {
+        let mut t = cfg;
+        for part in table.split('.') {
+            t = t
+                .get_mut(part)
+                .and_then(|v| v.as_table_mut())
+                .unwrap_or_else(|| panic!("sh-quick.toml has no [{table}]"));
+        }
+        assert!(t.contains_key(key), "sh-quick.toml has no {table}.{key}");
+        t.insert(key.into(), v);
+    };
+    use toml::Value::{Array, Integer, String as S};
+    set(&mut cfg, "train", "total_steps", Integer(240));
+    set(&mut cfg, "train", "warmup_steps", Integer(60));
+    set(&mut cfg, "train", "learning_starts", Integer(40));
+    set(&mut cfg, "train", "log_every", Integer(60));
+    set(&mut cfg, "train", "checkpoint_every", Integer(120));
+    set(&mut cfg, "eval", "every", Integer(120));
+    set(&mut cfg, "eval", "periodic_episodes", Integer(2));
+    set(&mut cfg, "eval", "episodes", Integer(3));
+    set(&mut cfg, "eval", "inits", Array(vec![S("no".into())]));
+    set(&mut cfg, "algorithm.settings", "buffer_size", Integer(240));
+    set(&mut cfg, "algorithm.settings", "batch_size", Integer(32));
+    set(
+        &mut cfg,
+        "policy",
+        "plugin",
+        S(format!("wasm:{}", selected.display())),
+    );
+    let config = tmp.path().join("quick.toml");
+    std::fs::write(&config, toml::to_string(&cfg).unwrap()).unwrap();
+    let run = tmp.path().join("run");
+    let (config_s, run_s) = (config.to_str().unwrap(), run.to_str().unwrap());
+
+    explorllm(&["train", config_s, "--out", run_s, "--quiet"]);
+    for f in [
+        "metrics.csv",
+        "episodes.csv",
+        "eval.csv",
+        "final.json",
+        "done.json",
+    ] {
+        assert!(run.join(f).is_file(), "the run has no {f}");
+    }
+    // Two periodic evaluations (steps 120 and 240) were logged.
+    let evals = std::fs::read_to_string(run.join("eval.csv")).unwrap();
+    assert!(evals.lines().count() >= 3, "eval.csv:\n{evals}");
+    // Algorithm 1 mixed exploration actions in after the warm-up.
+    let episodes = std::fs::read_to_string(run.join("episodes.csv")).unwrap();
+    let explored: u64 = episodes
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(5).unwrap().parse::<u64>().unwrap())
+        .sum();
+    assert!(explored > 0, "no exploration step after the warm-up");
+
+    let agent = last_json(&explorllm(&[
+        "eval",
+        run_s,
+        "--init",
+        "ao",
+        "--episodes",
+        "3",
+        "--detector",
+        "pixel",
+        "--json",
+    ]));
+    assert_eq!(agent["mode"], "agent");
+    assert_eq!(agent["episodes"], 3);
+    assert_eq!(agent["train_step"], 240);
+    let rate = agent["success_rate"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&rate));
+
+    let cap = last_json(&explorllm(&[
+        "eval",
+        config_s,
+        "--mode",
+        "cap",
+        "--episodes",
+        "3",
+        "--json",
+    ]));
+    assert_eq!(cap["mode"], "cap");
+    assert!(cap["success_rate"].as_f64().unwrap() > 0.0, "{cap}");
+}
