@@ -255,6 +255,14 @@ pub fn screen(src: &str) -> Result<(), Rejection> {
                     );
                 }
             }
+            // The lint that stops endless constant evaluation at compile
+            // time; allowing it lets a `const` spin until the build timeout.
+            if word == "long_running_const_eval" {
+                return reject(
+                    k,
+                    "`long_running_const_eval` guards the compiler against endless constant evaluation; it may not be changed".into(),
+                );
+            }
             if let Some((_, why)) = FORBIDDEN_KEYWORDS.iter().find(|(kw, _)| *kw == word) {
                 return reject(k, format!("`{word}`: {why}"));
             }
@@ -291,27 +299,43 @@ pub fn screen(src: &str) -> Result<(), Rejection> {
                     );
                 }
                 if punct(k + 3, '{') {
-                    let mut depth = 0;
+                    // A use group right under the root: `std::{fs, io}`, and
+                    // groups nested in it without a path, `std::{{fs}}`, name
+                    // modules of the root itself; so does `std::{self as s}`.
+                    let mut rooted: Vec<bool> = Vec::new();
                     let mut j = k + 3;
                     while j < toks.len() {
                         if punct(j, '{') {
-                            depth += 1;
+                            let here = match rooted.last() {
+                                None => true,
+                                Some(&parent) => parent && (punct(j - 1, '{') || punct(j - 1, ',')),
+                            };
+                            rooted.push(here);
                         } else if punct(j, '}') {
-                            depth -= 1;
-                            if depth == 0 {
+                            rooted.pop();
+                            if rooted.is_empty() {
                                 break;
                             }
-                        } else if depth == 1
+                        } else if rooted.last() == Some(&true)
                             && let Some(inner) = ident(j)
-                            && FORBIDDEN_STD_MODULES.contains(&inner)
                             && !punct(j.wrapping_sub(1), ':')
                         {
-                            return reject(
-                                j,
-                                format!(
-                                    "`{word}::{inner}` is not available to policies (no files, environment, network, processes or threads)"
-                                ),
-                            );
+                            if FORBIDDEN_STD_MODULES.contains(&inner) {
+                                return reject(
+                                    j,
+                                    format!(
+                                        "`{word}::{inner}` is not available to policies (no files, environment, network, processes or threads)"
+                                    ),
+                                );
+                            }
+                            if inner == "self" && ident(j + 1) == Some("as") {
+                                return reject(
+                                    j,
+                                    format!(
+                                        "renaming `{word}` (`{word}::{{self as ..}}`) is not allowed"
+                                    ),
+                                );
+                            }
                         }
                         j += 1;
                     }
@@ -383,6 +407,15 @@ mod tests {
         assert!(refused("use core::arch::wasm32;").contains("core::arch"));
         assert!(refused("use std::*;").contains("glob"));
         assert!(refused("use std as s;").contains("renaming"));
+        // Found by the hostile corpus: both passed the screen before.
+        assert!(refused("use std::{self as s};").contains("renaming"));
+        assert!(refused("use ::std::{io, self as s};").contains("renaming"));
+        assert!(refused("use std::{{fs}};").contains("std::fs"));
+        assert!(
+            refused("#![allow(long_running_const_eval)]\nconst X: u8 = 0;")
+                .contains("long_running_const_eval")
+        );
+        assert!(refused("use std::{io, {collections, {env}}};").contains("std::env"));
         assert!(refused("#[no_mangle] fn f() {}").contains("no_mangle"));
         assert!(refused("#[unsafe(no_mangle)] fn f() {}").contains("no_mangle"));
         assert!(refused("macro_rules! m { () => {} }").contains("macro_rules"));
@@ -395,6 +428,8 @@ mod tests {
         let ok = r##"
             use explorllm_policy_sdk::prelude::*;
             use std::collections::{HashMap, VecDeque};
+            use std::{collections::{self, BTreeMap}, io::{self as stdio, Read}};
+            use std::{f32::consts::{self as c}, sync::{mpsc}};
             // std::fs in a comment is fine, so is unsafe here.
             /* and /* nested */ include_str!("x") */
             pub fn high_level(state: &State) -> Result<Action, String> {
