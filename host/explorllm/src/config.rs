@@ -381,6 +381,42 @@ fn default_perception() -> PluginSection {
     PluginSection::new(PluginSpec::Builtin("default".into()))
 }
 
+/// A TOML error on one line: its line, the dotted key it points at (the
+/// table header above it and the key on its line), and the parser's
+/// message without the source excerpt toml draws below it.
+fn one_line(text: &str, e: &toml::de::Error) -> String {
+    let message = e.message().split_whitespace().collect::<Vec<_>>().join(" ");
+    let Some(span) = e.span() else {
+        return message;
+    };
+    let start = span.start.min(text.len());
+    let line_no = text[..start].matches('\n').count() + 1;
+    let mut table = String::new();
+    for l in text.lines().take(line_no) {
+        let l = l.trim();
+        if l.starts_with('[') {
+            table = l.trim_matches(|c| c == '[' || c == ']').trim().to_string();
+        }
+    }
+    let line = text.lines().nth(line_no - 1).unwrap_or("").trim();
+    let key = match line.split_once('=') {
+        Some((k, _)) if !line.starts_with('[') => {
+            let k = k.trim().trim_matches('"');
+            if table.is_empty() {
+                k.to_string()
+            } else {
+                format!("{table}.{k}")
+            }
+        }
+        _ => table,
+    };
+    if key.is_empty() {
+        format!("line {line_no}: {message}")
+    } else {
+        format!("line {line_no}, `{key}`: {message}")
+    }
+}
+
 impl ExperimentConfig {
     /// Reads, parses and validates a config file. Relative `wasm:` paths are
     /// resolved against the file's folder.
@@ -405,7 +441,7 @@ impl ExperimentConfig {
     pub fn parse(text: &str, path: &Path) -> Result<Self, ConfigError> {
         let config: ExperimentConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
             path: path.to_path_buf(),
-            message: e.to_string(),
+            message: one_line(text, &e),
         })?;
         config.validate(path)?;
         Ok(config)

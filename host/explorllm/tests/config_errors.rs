@@ -1,0 +1,107 @@
+//! A config that cannot be used is refused with one line naming the file
+//! and the field: unreadable files, unknown keys, wrong types, missing
+//! fields and out-of-range values.
+
+use std::path::{Path, PathBuf};
+
+use explorllm::ExperimentConfig;
+
+fn toy_text() -> String {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/toy-quick.toml");
+    std::fs::read_to_string(p).unwrap()
+}
+
+/// Writes `text` as a config and returns the error `load` gives.
+fn error_of(text: &str) -> (PathBuf, String) {
+    let dir = tempfile::tempdir().unwrap().keep();
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, text).unwrap();
+    let e = ExperimentConfig::load(&path).expect_err("the config is refused");
+    (path, e.to_string())
+}
+
+fn assert_one_line(msg: &str, path: &Path, field: &str) {
+    assert!(!msg.contains('\n'), "not one line:\n{msg}");
+    assert!(
+        msg.contains(&path.display().to_string()),
+        "no file in: {msg}"
+    );
+    assert!(msg.contains(field), "no `{field}` in: {msg}");
+}
+
+#[test]
+fn unknown_keys_name_the_file_the_line_and_the_dotted_key() {
+    let text = toy_text().replace("epsilon = 0.2", "epsilonn = 0.2");
+    let (path, msg) = error_of(&text);
+    assert_one_line(&msg, &path, "`train.epsilonn`");
+    assert!(msg.contains("unknown field"), "{msg}");
+
+    let text = toy_text().replace("[eval]", "[evaluation]");
+    let (path, msg) = error_of(&text);
+    assert_one_line(&msg, &path, "evaluation");
+
+    let text = toy_text().replace(
+        "noise_px = 2.0",
+        "noise_px = 2.0\n[detector.setings]\nx = 1",
+    );
+    let (path, msg) = error_of(&text);
+    assert_one_line(&msg, &path, "detector.setings");
+}
+
+#[test]
+fn wrong_types_and_missing_fields_name_the_field() {
+    let text = toy_text().replace("total_steps = 3000", "total_steps = \"many\"");
+    let (path, msg) = error_of(&text);
+    assert_one_line(&msg, &path, "`train.total_steps`");
+
+    let text = toy_text().replace("total_steps = 3000\n", "");
+    let (path, msg) = error_of(&text);
+    assert_one_line(&msg, &path, "total_steps");
+
+    let text = toy_text().replace("max_steps = 10", "max_steps = -3");
+    let (path, msg) = error_of(&text);
+    assert_one_line(&msg, &path, "`task.max_steps`");
+
+    let (path, msg) = error_of("name = \"x\"\n[task\n");
+    assert_one_line(&msg, &path, "line 2");
+}
+
+#[test]
+fn out_of_range_values_name_the_field_and_the_range() {
+    for (from, to, field) in [
+        ("epsilon = 0.2", "epsilon = 1.5", "`train.epsilon`"),
+        ("epsilon = 0.2", "epsilon = nan", "`train.epsilon`"),
+        (
+            "warmup_steps = 500",
+            "warmup_steps = 5000",
+            "`train.warmup_steps`",
+        ),
+        (
+            "checkpoint_every = 1000",
+            "checkpoint_every = 0",
+            "`train.checkpoint_every`",
+        ),
+        ("max_steps = 10", "max_steps = 100000", "`task.max_steps`"),
+        ("episodes = 50", "episodes = 0", "`eval.episodes`"),
+    ] {
+        let text = toy_text().replace(from, to);
+        assert_ne!(text, toy_text(), "{from} is in the example");
+        let (path, msg) = error_of(&text);
+        assert_one_line(&msg, &path, field);
+    }
+}
+
+#[test]
+fn unreadable_configs_name_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    // A folder, a file that is not UTF-8, a file that does not exist.
+    let folder = dir.path().join("a-folder.toml");
+    std::fs::create_dir(&folder).unwrap();
+    let binary = dir.path().join("binary.toml");
+    std::fs::write(&binary, [0xff, 0xfe, 0x00, 0x80]).unwrap();
+    let missing = dir.path().join("missing.toml");
+    for path in [folder, binary, missing] {
+        let msg = ExperimentConfig::load(&path).unwrap_err().to_string();
+        assert_one_line(&msg, &path, "cannot read config");
+    }
+}
