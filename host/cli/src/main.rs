@@ -11,6 +11,7 @@ mod plugins_cmd;
 mod policies_cmd;
 mod sac_cmd;
 mod sim_cmd;
+mod swap_bench;
 mod sweep_cmd;
 mod train_cmd;
 
@@ -62,6 +63,8 @@ enum BenchCommand {
     Sac(sac_cmd::BenchSacArgs),
     /// Cost of guarded calls into a Wasm plugin.
     Plugin(plugins_cmd::BenchPluginArgs),
+    /// Cost of one call of each plugin kind, native against its Wasm component.
+    Swap(swap_bench::BenchSwapArgs),
 }
 
 /// Fixes the worker-thread count in the environment before any thread
@@ -95,6 +98,7 @@ fn main() -> std::process::ExitCode {
         Command::Bench(BenchCommand::Env(args)) => sim_cmd::bench_env(args),
         Command::Bench(BenchCommand::Sac(args)) => sac_cmd::bench_sac(args),
         Command::Bench(BenchCommand::Plugin(args)) => plugins_cmd::bench_plugin(args),
+        Command::Bench(BenchCommand::Swap(args)) => swap_bench::run(args),
     };
     match result {
         Ok(code) => code,

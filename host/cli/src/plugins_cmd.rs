@@ -19,12 +19,17 @@ pub enum PluginsCommand {
         #[arg(long)]
         json: bool,
     },
-    /// List the built-in plugins and the components found in a plugin folder.
+    /// List everything a config can name: every built-in (`builtin:NAME`)
+    /// and every component (`wasm:PATH`) in the plugin folders, with its
+    /// kind, the config section that takes it, its version and its source.
     List {
-        /// Folder to scan for `.wasm` components (default: the built plugins
-        /// of this checkout, plugins/target/wasm32-wasip2/release).
+        /// Folder to scan for `.wasm` components; repeat for several (default:
+        /// the built plugins of this checkout, plugins/target/wasm32-wasip2/release).
         #[arg(long)]
-        dir: Option<PathBuf>,
+        dir: Vec<PathBuf>,
+        /// Print one JSON object per line instead of the table.
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -47,7 +52,7 @@ pub struct BenchPluginArgs {
 pub fn run(cmd: PluginsCommand) -> Result<ExitCode> {
     match cmd {
         PluginsCommand::Check { file, json } => check(&file, json),
-        PluginsCommand::List { dir } => list(dir),
+        PluginsCommand::List { dir, json } => list(dir, json),
     }
 }
 
@@ -84,55 +89,166 @@ fn check(file: &Path, json: bool) -> Result<ExitCode> {
     })
 }
 
-fn list(dir: Option<PathBuf>) -> Result<ExitCode> {
+/// One row of `plugins list`.
+#[derive(serde::Serialize)]
+struct ListRow {
+    /// What a config writes: `builtin:NAME` or `wasm:PATH`.
+    spec: String,
+    /// The plugin kind.
+    kind: String,
+    /// The config section(s) that take it.
+    section: String,
+    /// The plugin's own name (from `info`).
+    name: String,
+    /// Its version.
+    version: String,
+    /// `built in` or the component file.
+    source: String,
+    /// Its description, or why it is refused.
+    description: String,
+    /// False when the host refuses it.
+    ok: bool,
+}
+
+fn section_of(kind: explorllm_api::PluginKind) -> &'static str {
+    use explorllm_api::PluginKind as K;
+    match kind {
+        K::SimBackend => "[sim]",
+        K::ObjectDetector => "[detector] or [eval.detector]",
+        K::ExplorationPolicy => "[policy]",
+        K::RlAlgorithm => "[algorithm]",
+    }
+}
+
+fn list(dirs: Vec<PathBuf>, json: bool) -> Result<ExitCode> {
+    let mut rows = Vec::new();
     // The registry of the method crate holds the built-ins (`builtin:NAME`).
     let registry = explorllm::plugins::Registry::with_builtins();
-    println!("built in (use as builtin:NAME):");
-    for (kind, names) in registry.builtin_names() {
-        println!(
-            "  {kind:<20} {}",
-            if names.is_empty() {
-                "-".to_string()
-            } else {
-                names.join(", ")
-            }
-        );
-    }
-    let dir = dir.unwrap_or_else(plugins_build::wasm_dir);
-    println!("components in {}:", dir.display());
-    let mut files: Vec<PathBuf> = match std::fs::read_dir(&dir) {
-        Ok(entries) => entries
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.extension().is_some_and(|x| x == "wasm"))
-            .collect(),
-        Err(e) => {
-            println!("  (cannot read the folder: {e}; build the plugins with scripts/main.sh)");
-            return Ok(ExitCode::SUCCESS);
-        }
-    };
-    files.sort();
-    let host = PluginHost::new(SandboxLimits::default())?;
-    for file in files {
-        let name = file
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        match host.open(&file) {
-            Ok(plugin) => {
-                let info = info_of(&plugin);
-                println!(
-                    "  wasm:{name:<30} {:<19} {} {} — {}",
-                    plugin.kind().to_string(),
-                    info.name,
-                    info.version,
-                    info.description
-                );
-            }
-            Err(e) => println!(
-                "  wasm:{name:<30} refused [{}]",
-                e.limit().map_or("error", |l| l.as_str())
+    let source = format!("built in (explorllm {})", env!("CARGO_PKG_VERSION"));
+    for b in registry.describe_builtins() {
+        let (name, version, description) = match (&b.info, &b.error) {
+            (Some(i), _) => (i.name.clone(), i.version.clone(), i.description.clone()),
+            (None, Some(e)) => (
+                b.name.clone(),
+                "-".into(),
+                format!("cannot be made with empty settings: {e}"),
             ),
+            (None, None) => (b.name.clone(), env!("CARGO_PKG_VERSION").into(), "-".into()),
+        };
+        // The same kind names as the components' worlds.
+        let kind = match b.kind {
+            "simulator backend" => "sim-backend",
+            "detector" => "object-detector",
+            "exploration policy" => "exploration-policy",
+            "algorithm" => "rl-algorithm",
+            other => other,
+        };
+        rows.push(ListRow {
+            spec: format!("builtin:{}", b.name),
+            kind: kind.into(),
+            section: b.section.into(),
+            name,
+            version,
+            source: source.clone(),
+            description,
+            ok: true,
+        });
+    }
+    let dirs = if dirs.is_empty() {
+        vec![plugins_build::wasm_dir()]
+    } else {
+        dirs
+    };
+    let host = PluginHost::new(SandboxLimits::default())?;
+    let mut unreadable = Vec::new();
+    for dir in &dirs {
+        let mut files: Vec<PathBuf> = match std::fs::read_dir(dir) {
+            Ok(entries) => entries
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|x| x == "wasm"))
+                .collect(),
+            Err(e) => {
+                unreadable.push(format!(
+                    "cannot read {}: {e} (build the plugins with `cargo build --manifest-path plugins/Cargo.toml --target wasm32-wasip2 --release`)",
+                    dir.display()
+                ));
+                continue;
+            }
+        };
+        files.sort();
+        for file in files {
+            let spec = format!("wasm:{}", file.display());
+            rows.push(match host.open(&file) {
+                Ok(plugin) => {
+                    let info = info_of(&plugin);
+                    ListRow {
+                        spec,
+                        kind: plugin.kind().to_string(),
+                        section: section_of(plugin.kind()).into(),
+                        name: info.name,
+                        version: info.version,
+                        source: file.display().to_string(),
+                        description: info.description,
+                        ok: true,
+                    }
+                }
+                Err(e) => ListRow {
+                    spec,
+                    kind: "-".into(),
+                    section: "-".into(),
+                    name: "-".into(),
+                    version: "-".into(),
+                    source: file.display().to_string(),
+                    description: format!(
+                        "refused [{}]: {e}",
+                        e.limit().map_or("error", |l| l.as_str())
+                    ),
+                    ok: false,
+                },
+            });
         }
+    }
+    if json {
+        for r in &rows {
+            println!("{}", serde_json::to_string(r)?);
+        }
+    } else {
+        println!(
+            "{:<36} {:<19} {:<30} {:<24} {:<8} {:<7} description",
+            "config value", "kind", "section", "name", "version", "source"
+        );
+        for r in &rows {
+            // Components are shown by file name; the folders follow the table.
+            let shown = if r.spec.starts_with("wasm:") {
+                format!(
+                    "wasm:{}",
+                    Path::new(&r.source)
+                        .file_name()
+                        .map(|n| n.to_string_lossy().into_owned())
+                        .unwrap_or_default()
+                )
+            } else {
+                r.spec.clone()
+            };
+            let source = if r.spec.starts_with("wasm:") {
+                "wasm"
+            } else {
+                "native"
+            };
+            println!(
+                "{shown:<36} {:<19} {:<30} {:<24} {:<8} {source:<7} {}",
+                r.kind, r.section, r.name, r.version, r.description
+            );
+        }
+        println!();
+        println!("source: native = {source}; wasm = a component in:");
+        for d in &dirs {
+            println!("  {}", d.display());
+        }
+        println!("(a wasm: path in a config is relative to the config file's folder)");
+    }
+    for u in unreadable {
+        eprintln!("{u}");
     }
     Ok(ExitCode::SUCCESS)
 }

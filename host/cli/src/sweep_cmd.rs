@@ -36,6 +36,15 @@ pub fn run(args: SweepArgs) -> anyhow::Result<ExitCode> {
     let dir = args
         .out
         .unwrap_or_else(|| PathBuf::from("sweeps").join(&base.name));
+    // Every plugin the runs use (the policy when any ε > 0), before any run starts.
+    let mut widest = base.clone();
+    widest.train.epsilon = eps.iter().copied().fold(0.0, f64::max);
+    explorllm::preflight::check(
+        &widest,
+        &args.config,
+        &Registry::with_builtins(),
+        &explorllm::preflight::training_slots(&widest),
+    )?;
     let p = plan(&base, &eps, &seeds, &dir)?;
     if let Some(s) = &args.slurm {
         let bin = std::env::current_exe()

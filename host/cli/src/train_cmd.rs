@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use explorllm::train::{Progress, TrainObserver, TrainOptions, train};
-use explorllm::{ExperimentConfig, Registry};
+use explorllm::{ExperimentConfig, PluginSpec, Registry};
 use indicatif::{ProgressBar, ProgressStyle};
 
 /// Arguments of `explorllm train`.
@@ -21,6 +21,38 @@ pub struct TrainArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Swap one plugin of the config without editing it: `SECTION=SPEC`,
+    /// e.g. `--plugin sim=wasm:plugins/target/wasm32-wasip2/release/sim_kinematic.wasm`
+    /// (SECTION: sim, detector, eval.detector, policy, algorithm; a relative
+    /// wasm: path is relative to the current folder). The section keeps its
+    /// settings table. Repeat for several.
+    #[arg(long = "plugin", value_name = "SECTION=SPEC")]
+    pub plugins: Vec<String>,
+}
+
+/// Applies one `--plugin SECTION=SPEC` to `config`.
+fn swap_plugin(config: &mut ExperimentConfig, arg: &str) -> anyhow::Result<()> {
+    let (section, spec) = arg.split_once('=').ok_or_else(|| {
+        anyhow::anyhow!("--plugin {arg}: write SECTION=SPEC, e.g. sim=builtin:toy-tabletop")
+    })?;
+    let spec = PluginSpec::parse(spec)
+        .map_err(|e| anyhow::anyhow!("--plugin {arg}: {e}"))?
+        .resolved(&std::env::current_dir()?);
+    let slot = match section.trim() {
+        "sim" => &mut config.sim,
+        "detector" => &mut config.detector,
+        "eval.detector" => config
+            .eval
+            .detector
+            .get_or_insert_with(|| explorllm::config::PluginSection::new(spec.clone())),
+        "policy" => &mut config.policy,
+        "algorithm" => &mut config.algorithm,
+        other => anyhow::bail!(
+            "--plugin {arg}: no section `{other}`; use sim, detector, eval.detector, policy or algorithm"
+        ),
+    };
+    slot.plugin = spec;
+    Ok(())
 }
 
 struct Bar(Option<ProgressBar>);
@@ -63,7 +95,10 @@ impl TrainObserver for Bar {
 
 /// Runs `explorllm train`.
 pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
-    let config = ExperimentConfig::load(&args.config)?;
+    let mut config = ExperimentConfig::load(&args.config)?;
+    for p in &args.plugins {
+        swap_plugin(&mut config, p)?;
+    }
     let out = args
         .out
         .unwrap_or_else(|| PathBuf::from("runs").join(&config.name));
@@ -76,6 +111,13 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
         b
     });
     let registry = Registry::with_builtins();
+    // Every plugin the run uses, created once before any folder is written.
+    explorllm::preflight::check(
+        &config,
+        &args.config,
+        &registry,
+        &explorllm::preflight::training_slots(&config),
+    )?;
     let summary = train(
         &config,
         &registry,

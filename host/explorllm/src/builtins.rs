@@ -31,7 +31,7 @@ pub fn sac_from_settings(settings: &str) -> Result<explorllm_rl::Sac, PluginErro
         toml::Table::new()
     } else {
         toml::from_str(settings)
-            .map_err(|e| PluginError::InvalidInput(format!("sac settings: {e}")))?
+            .map_err(|e| PluginError::InvalidInput(format!("sac settings: {}", e.message())))?
     };
     let seed = match table.remove("seed") {
         None => 0,
@@ -44,7 +44,7 @@ pub fn sac_from_settings(settings: &str) -> Result<explorllm_rl::Sac, PluginErro
     };
     let cfg: explorllm_rl::SacConfig = toml::Value::Table(table)
         .try_into()
-        .map_err(|e| PluginError::InvalidInput(format!("sac settings: {e}")))?;
+        .map_err(|e| PluginError::InvalidInput(format!("sac settings: {}", e.message())))?;
     explorllm_rl::Sac::new(cfg, seed).map_err(|e| PluginError::InvalidInput(format!("sac: {e}")))
 }
 

@@ -38,6 +38,19 @@ pub enum ConfigError {
         /// What is wrong and what is allowed.
         message: String,
     },
+    /// A plugin the config names cannot be created: an unknown built-in, a
+    /// missing component, one of another world or WIT version, or settings
+    /// the plugin refuses (see [`crate::preflight`]).
+    #[error("config {path}: `{key}`: {error}")]
+    Plugin {
+        /// The config file.
+        path: PathBuf,
+        /// The key, e.g. `[sim].plugin` or `[algorithm].settings`.
+        key: String,
+        /// What the registry or the plugin said (in the message, not a
+        /// separate source, so that a reported chain says it once).
+        error: crate::plugins::RegistryError,
+    },
 }
 
 /// Short or long horizon, as written in configs and on the command line.

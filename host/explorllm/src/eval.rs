@@ -440,15 +440,15 @@ pub fn eval_request(
     use crate::checkpoint;
     use crate::config::ExperimentConfig;
     use crate::train::{LoopState, build_env, build_learner, method_name};
-    let (config, loaded) = match source {
+    let (config, config_path, loaded) = match source {
         EvalSource::Checkpoint(p) => {
             let dir = checkpoint::resolve(p)?;
             let c: checkpoint::Loaded<LoopState> = checkpoint::load(&dir)?;
-            let config =
-                ExperimentConfig::parse(&c.config_toml, &dir.join(checkpoint::CONFIG_FILE))?;
-            (config, Some(c))
+            let path = dir.join(checkpoint::CONFIG_FILE);
+            let config = ExperimentConfig::parse(&c.config_toml, &path)?;
+            (config, path, Some(c))
         }
-        EvalSource::Config(p) => (ExperimentConfig::load(p)?, None),
+        EvalSource::Config(p) => (ExperimentConfig::load(p)?, p.to_path_buf(), None),
     };
     let detector = match req.detector {
         DetectorChoice::Gt => config.detector.clone(),
@@ -458,6 +458,13 @@ pub fn eval_request(
             )
         })?,
     };
+    // Every plugin this evaluation uses, created once before any episode.
+    crate::preflight::check(
+        &config,
+        &config_path,
+        registry,
+        &crate::preflight::eval_slots(req.method, req.detector),
+    )?;
     let task = explorllm_api::TaskConfig {
         task: req.task.kind(),
         init: req.init.mode(),

@@ -4,7 +4,8 @@
 //! policy, learner) is chosen by the experiment config.
 //!
 //! Module map (one concern each):
-//! - [`config`]: the experiment TOML; [`plugins`]: `builtin:`/`wasm:` specs and the registry.
+//! - [`config`]: the experiment TOML; [`plugins`]: `builtin:`/`wasm:` specs and the registry;
+//!   [`preflight`]: every plugin a command uses, created once before any work.
 //! - [`perception`]: observation building and the 9-D action mapping behind a trait.
 //! - [`explore`]: Algorithm 1; [`affordance`]: sampling residuals from affordance maps.
 //! - [`env`]: simulator + detector + perception; [`train`]: the training loop.
@@ -29,6 +30,7 @@ pub mod perception;
 pub mod planner;
 pub mod plot;
 pub mod plugins;
+pub mod preflight;
 pub mod report;
 pub mod rng;
 pub mod stats;

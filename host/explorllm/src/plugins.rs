@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use explorllm_api::{Algorithm, Detector, ExplorationPolicy, PluginError, SimBackend};
+use explorllm_api::{Algorithm, Detector, ExplorationPolicy, PluginError, PluginInfo, SimBackend};
 use serde::{Deserialize, Serialize};
 
 use crate::perception::Perception;
@@ -102,15 +102,31 @@ pub enum RegistryError {
         reason: String,
     },
     /// The plugin refused its settings (or failed to start).
-    #[error("{kind} {spec} refused its settings: {source}")]
+    #[error("{kind} {spec} refused its settings: {reason}")]
     Configure {
         /// Plugin kind.
         kind: &'static str,
         /// The spec.
         spec: String,
-        /// The plugin's error.
-        source: PluginError,
+        /// The plugin's error (in the message, not a separate source, so
+        /// that a reported chain says it once).
+        reason: PluginError,
     },
+}
+
+/// A built-in as `explorllm plugins list` shows it.
+#[derive(Debug, Clone)]
+pub struct BuiltinEntry {
+    /// The kind, e.g. `simulator backend`.
+    pub kind: &'static str,
+    /// The config section(s) that can name it, e.g. `[sim]`.
+    pub section: &'static str,
+    /// The name after `builtin:`.
+    pub name: String,
+    /// What the plugin reports (name, version, description), when it has `info`.
+    pub info: Option<PluginInfo>,
+    /// Why it could not be made with empty settings, if it could not.
+    pub error: Option<String>,
 }
 
 type Factory<T> = Arc<dyn Fn(&str) -> Result<Box<T>, PluginError> + Send + Sync>;
@@ -158,10 +174,10 @@ impl<T: ?Sized> Kind<T> {
                         name: name.clone(),
                         known: self.builtins.keys().cloned().collect::<Vec<_>>().join(", "),
                     })?;
-                f(settings).map_err(|source| RegistryError::Configure {
+                f(settings).map_err(|reason| RegistryError::Configure {
                     kind: self.name,
                     spec: spec.to_string(),
-                    source,
+                    reason,
                 })
             }
             PluginSpec::Wasm(path) => {
@@ -182,10 +198,10 @@ impl<T: ?Sized> Kind<T> {
                     path: path.clone(),
                     reason: e.to_string(),
                 })?;
-                configure(&mut p, settings).map_err(|source| RegistryError::Configure {
+                configure(&mut p, settings).map_err(|reason| RegistryError::Configure {
                     kind: self.name,
                     spec: spec.to_string(),
-                    source,
+                    reason,
                 })?;
                 Ok(p)
             }
@@ -412,6 +428,42 @@ impl Registry {
                 self.planners.builtins.keys().cloned().collect(),
             ),
         ]
+    }
+
+    /// Every built-in with what it says about itself (`info`, made with
+    /// empty settings), for `explorllm plugins list`. Perception and planner
+    /// built-ins have no `info`; they are listed with the crate's version.
+    pub fn describe_builtins(&self) -> Vec<BuiltinEntry> {
+        fn entries<T: ?Sized>(
+            kind: &Kind<T>,
+            section: &'static str,
+            info: impl Fn(&T) -> Option<PluginInfo>,
+        ) -> Vec<BuiltinEntry> {
+            kind.builtins
+                .iter()
+                .map(|(name, make)| {
+                    let made = make("");
+                    BuiltinEntry {
+                        kind: kind.name,
+                        section,
+                        name: name.clone(),
+                        info: made.as_ref().ok().and_then(|p| info(p)),
+                        error: made.err().map(|e| e.to_string()),
+                    }
+                })
+                .collect()
+        }
+        let mut v = entries(&self.sims, "[sim]", |p| Some(p.info()));
+        v.extend(entries(
+            &self.detectors,
+            "[detector] or [eval.detector]",
+            |p| Some(p.info()),
+        ));
+        v.extend(entries(&self.policies, "[policy]", |p| Some(p.info())));
+        v.extend(entries(&self.algorithms, "[algorithm]", |p| Some(p.info())));
+        v.extend(entries(&self.perceptions, "[perception]", |_| None));
+        v.extend(entries(&self.planners, "[planner]", |_| None));
+        v
     }
 
     /// Creates and configures a simulator backend.

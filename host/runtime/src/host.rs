@@ -6,10 +6,12 @@ use crate::bindings;
 use crate::inspect::{ComponentReport, inspect};
 use crate::state::HostState;
 use explorllm_api::{Limit, PluginError, PluginKind};
-use std::path::Path;
-use std::sync::Arc;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
+use std::time::SystemTime;
 use wasmtime::component::{Component, HasSelf, InstancePre, Linker};
 use wasmtime::{Config, Engine};
 use wasmtime_wasi::p2::bindings::{cli, sync::io};
@@ -24,6 +26,16 @@ pub struct PluginHost {
     linker: Linker<HostState>,
     limits: SandboxLimits,
     stop_ticker: Arc<AtomicBool>,
+    compiled: Mutex<HashMap<FileKey, Component>>,
+}
+
+/// A component file as it was when compiled: a file that changed (length or
+/// modification time) is compiled again.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+struct FileKey {
+    path: PathBuf,
+    len: u64,
+    modified: Option<SystemTime>,
 }
 
 impl Drop for PluginHost {
@@ -98,6 +110,7 @@ impl PluginHost {
             linker,
             limits,
             stop_ticker,
+            compiled: Mutex::new(HashMap::new()),
         })
     }
 
@@ -107,22 +120,52 @@ impl PluginHost {
     }
 
     /// Compiles and checks a component file (see [`PluginHost::load_bytes`]).
+    /// A file is compiled once per host: loading it again (a detector
+    /// re-created every episode, a config checked before the run) reuses the
+    /// compiled code as long as the file's length and modification time are
+    /// unchanged; the checks run every time.
     pub fn load(&self, path: &Path) -> Result<LoadedPlugin, PluginError> {
-        let bytes = std::fs::read(path)
+        let meta = std::fs::metadata(path)
             .map_err(|e| host_err(&format!("cannot read plugin {}", path.display()), e))?;
-        self.load_bytes(&bytes)
+        let key = FileKey {
+            path: std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf()),
+            len: meta.len(),
+            modified: meta.modified().ok(),
+        };
+        let cached = self.compiled.lock().ok().and_then(|m| m.get(&key).cloned());
+        let component = match cached {
+            Some(c) => c,
+            None => {
+                let bytes = std::fs::read(path)
+                    .map_err(|e| host_err(&format!("cannot read plugin {}", path.display()), e))?;
+                let c = self.compile(&bytes)?;
+                if let Ok(mut m) = self.compiled.lock() {
+                    m.insert(key, c.clone());
+                }
+                c
+            }
+        };
+        self.check(component)
     }
 
     /// Compiles a component and checks it before anything runs: its world
     /// and package version ([`Limit::Version`]) and its imports against the
     /// allow-list ([`Limit::Import`]); then type-checks it against the world.
     pub fn load_bytes(&self, bytes: &[u8]) -> Result<LoadedPlugin, PluginError> {
-        let component = Component::new(&self.engine, bytes).map_err(|e| {
+        let component = self.compile(bytes)?;
+        self.check(component)
+    }
+
+    fn compile(&self, bytes: &[u8]) -> Result<Component, PluginError> {
+        Component::new(&self.engine, bytes).map_err(|e| {
             host_err(
                 "not a WebAssembly component (build it for wasm32-wasip2 as a cdylib)",
                 format!("{e:#}"),
             )
-        })?;
+        })
+    }
+
+    fn check(&self, component: Component) -> Result<LoadedPlugin, PluginError> {
         let report = inspect(&self.engine, &component)?;
         let pre = self
             .linker
@@ -203,7 +246,10 @@ impl WasmPlugin {
     }
 
     fn wrong(self, want: PluginKind) -> PluginError {
-        PluginError::InvalidInput(format!("the plugin is a {}, not a {want}", self.kind()))
+        PluginError::InvalidInput(format!(
+            "the component is of world {}, not {want}; name it in the config section of its kind",
+            self.kind()
+        ))
     }
 
     /// The sim backend, or an error naming what it is instead.
