@@ -6,6 +6,8 @@
 //! leaves either the old or the new checkpoint, never half of one.
 
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+use std::time::Duration;
 
 use serde::{Serialize, de::DeserializeOwned};
 
@@ -34,7 +36,29 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         .map_err(|e| Error::io("cannot write", &tmp, e))?;
     f.sync_all()
         .map_err(|e| Error::io("cannot sync", &tmp, e))?;
+    fault_pause();
     std::fs::rename(&tmp, path).map_err(|e| Error::io("cannot rename into", path, e))
+}
+
+/// Environment variable of the fault-injection hook (see [`fault_pause`]).
+pub const FAULT_PAUSE_ENV: &str = "EXPLORLLM_FAULT_PAUSE_MS";
+
+/// Fault-injection hook for `scripts/fault-inject.py`: when
+/// `EXPLORLLM_FAULT_PAUSE_MS` is set to a number of milliseconds, every
+/// atomic write pauses that long between writing its temporary file and
+/// renaming it into place, so that a SIGKILL can land inside a checkpoint
+/// write. Unset, it costs one cached environment read per process.
+fn fault_pause() {
+    static PAUSE: OnceLock<Option<Duration>> = OnceLock::new();
+    let pause = PAUSE.get_or_init(|| {
+        std::env::var(FAULT_PAUSE_ENV)
+            .ok()
+            .and_then(|v| v.trim().parse().ok())
+            .map(Duration::from_millis)
+    });
+    if let Some(d) = pause {
+        std::thread::sleep(*d);
+    }
 }
 
 /// Writes a checkpoint named `name` under `root` (e.g. `run/checkpoints`),

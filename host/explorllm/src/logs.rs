@@ -19,32 +19,44 @@ impl CsvLog {
     /// `keep_until = Some(s)`, rows whose step is above `s` are dropped first.
     pub fn open(path: &Path, header: &[&str], keep_until: Option<u64>) -> Result<Self> {
         let head = header.join(",");
-        let exists = path.exists();
-        if exists {
+        let mut has_header = false;
+        if path.exists() {
             let text =
                 std::fs::read_to_string(path).map_err(|e| Error::io("cannot read", path, e))?;
-            let mut lines = text.lines();
-            let first = lines.next().unwrap_or("");
-            if first != head {
-                return Err(Error::Checkpoint {
-                    path: path.to_path_buf(),
-                    message: format!(
-                        "this log has the header `{first}`, expected `{head}`; use a fresh --out folder"
-                    ),
-                });
-            }
-            if let Some(limit) = keep_until {
-                let mut kept = String::from(first);
-                kept.push('\n');
-                for l in lines {
-                    let step: Option<u64> = l.split(',').next().and_then(|s| s.parse().ok());
-                    if step.is_some_and(|s| s <= limit) {
-                        kept.push_str(l);
-                        kept.push('\n');
-                    }
+            // Only whole lines count: a kill can leave a row (or the
+            // header) cut short at the end of the file.
+            let lines: Vec<&str> = text
+                .split_inclusive('\n')
+                .filter(|l| l.ends_with('\n'))
+                .map(|l| l.trim_end_matches(['\n', '\r']))
+                .collect();
+            if lines.is_empty() && head.starts_with(text.trim_end()) {
+                // Empty or a partial header: the process died before its
+                // first flush; the log starts afresh.
+                crate::checkpoint::write_atomic(path, format!("{head}\n").as_bytes())?;
+            } else {
+                let first = lines.first().copied().unwrap_or("");
+                if first != head {
+                    return Err(Error::Checkpoint {
+                        path: path.to_path_buf(),
+                        message: format!(
+                            "this log has the header `{first}`, expected `{head}`; use a fresh --out folder"
+                        ),
+                    });
                 }
-                crate::checkpoint::write_atomic(path, kept.as_bytes())?;
+                if let Some(limit) = keep_until {
+                    let mut kept = format!("{first}\n");
+                    for l in &lines[1..] {
+                        let step: Option<u64> = l.split(',').next().and_then(|s| s.parse().ok());
+                        if step.is_some_and(|s| s <= limit) {
+                            kept.push_str(l);
+                            kept.push('\n');
+                        }
+                    }
+                    crate::checkpoint::write_atomic(path, kept.as_bytes())?;
+                }
             }
+            has_header = true;
         }
         let file = OpenOptions::new()
             .create(true)
@@ -52,7 +64,7 @@ impl CsvLog {
             .open(path)
             .map_err(|e| Error::io("cannot open", path, e))?;
         let mut out = BufWriter::new(file);
-        if !exists {
+        if !has_header {
             writeln!(out, "{head}").map_err(|e| Error::io("cannot write", path, e))?;
         }
         Ok(CsvLog {
@@ -90,4 +102,36 @@ pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>)> {
         .map(|l| l.split(',').map(str::to_string).collect())
         .collect();
     Ok((header, rows))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// What a SIGKILL can leave behind (found by scripts/fault-inject.py):
+    /// an empty log or a cut header (killed before the first flush), and a
+    /// last row cut short (a buffer flushed half-way).
+    #[test]
+    fn a_killed_log_reopens() {
+        let t = tempfile::tempdir().unwrap();
+        let header = ["step", "value"];
+        for left in ["", "st", "step,va"] {
+            let p = t.path().join("empty.csv");
+            std::fs::write(&p, left).unwrap();
+            let mut log = CsvLog::open(&p, &header, Some(0)).unwrap();
+            log.row(&["1".into(), "x".into()]).unwrap();
+            log.flush().unwrap();
+            assert_eq!(std::fs::read_to_string(&p).unwrap(), "step,value\n1,x\n");
+        }
+        let p = t.path().join("cut.csv");
+        std::fs::write(&p, "step,value\n10,a\n20,b\n3").unwrap();
+        drop(CsvLog::open(&p, &header, Some(20)).unwrap());
+        assert_eq!(
+            std::fs::read_to_string(&p).unwrap(),
+            "step,value\n10,a\n20,b\n",
+            "the cut row (step `3` of `30,...`) is dropped, not kept as step 3"
+        );
+        std::fs::write(&p, "other,header\n").unwrap();
+        assert!(CsvLog::open(&p, &header, Some(0)).is_err());
+    }
 }
