@@ -47,12 +47,16 @@ pub fn bench_sac(args: BenchSacArgs) -> anyhow::Result<ExitCode> {
             "SAC updates, paper network, batch {}: {:.2} updates/s ({:.1} ms each) on {} threads",
             r.batch, r.updates_per_s, r.ms_per_update, r.threads
         );
+        if let Some(cpu) = r.cpu_ms_per_update {
+            println!("CPU time per update, all threads: {cpu:.1} ms");
+        }
     }
     println!(
         "{}",
         serde_json::json!({
             "updates_per_s": r.updates_per_s,
             "ms_per_update": r.ms_per_update,
+            "cpu_ms_per_update": r.cpu_ms_per_update,
             "threads": r.threads,
             "batch": r.batch,
             "updates": r.updates,

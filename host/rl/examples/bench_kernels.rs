@@ -1,14 +1,15 @@
 //! Times the fused convolution stack on one SAC batch (256 × 6 crops):
-//! evaluation forward, training forward, training backward.
+//! evaluation forward, training forward, training backward, in CPU time
+//! of all threads (GFLOP/s per busy core).
 //!
 //! Run: `cargo run --release -p explorllm-rl --example bench_kernels -- [THREADS] [scalar]`
 
 use candle_core::{Device, Tensor, Var};
+use explorllm_rl::bench::process_cpu_ns;
 use explorllm_rl::kernels::geometry::*;
 use explorllm_rl::kernels::{BnStats, KernelPath, forward_eval, forward_train};
 use rand::{Rng, SeedableRng};
 use std::sync::Arc;
-use std::time::Instant;
 
 fn main() -> anyhow::Result<()> {
     let mut args = std::env::args().skip(1);
@@ -30,20 +31,22 @@ fn main() -> anyhow::Result<()> {
     let reps = 20;
     pool.install(|| -> anyhow::Result<()> {
         let stats = BnStats::initial();
-        let t = Instant::now();
+        // CPU seconds of all threads (moves less than wall time on a loaded machine).
+        let cpu = || process_cpu_ns().map_or(0.0, |ns| ns as f64 * 1e-9);
+        let t = cpu();
         for _ in 0..reps {
             forward_eval(var.as_tensor(), crops.clone(), n, &stats, path)?;
         }
-        let eval = t.elapsed().as_secs_f64() / reps as f64;
+        let eval = (cpu() - t) / reps as f64;
         let (mut fwd, mut bwd) = (0.0, 0.0);
         for _ in 0..reps {
-            let t = Instant::now();
+            let t = cpu();
             let (out, _) = forward_train(var.as_tensor(), crops.clone(), n, true, path)?;
             let loss = (&out * &w)?.sum_all()?;
-            fwd += t.elapsed().as_secs_f64();
-            let t = Instant::now();
+            fwd += cpu() - t;
+            let t = cpu();
             loss.backward()?;
-            bwd += t.elapsed().as_secs_f64();
+            bwd += cpu() - t;
         }
         let (fwd, bwd) = (fwd / reps as f64, bwd / reps as f64);
         // Useful multiply-adds per crop: conv1 86 400 + conv2 4 608.

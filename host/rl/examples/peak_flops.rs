@@ -4,6 +4,7 @@
 //!
 //! Run: `cargo run --release -p explorllm-rl --example peak_flops -- [THREADS]`
 
+use explorllm_rl::bench::process_cpu_ns;
 use pulp::{Simd, f32x8};
 use rayon::prelude::*;
 use std::time::Instant;
@@ -46,6 +47,7 @@ fn main() -> anyhow::Result<()> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;
+    let cpu0 = process_cpu_ns().map_or(f64::NAN, |ns| ns as f64 * 1e-9);
     let t = Instant::now();
     let sum: f32 = pool.install(|| {
         (0..threads)
@@ -54,10 +56,13 @@ fn main() -> anyhow::Result<()> {
             .sum()
     });
     let dt = t.elapsed().as_secs_f64();
+    let cpu = process_cpu_ns().map_or(f64::NAN, |ns| ns as f64 * 1e-9 - cpu0);
     let flops = threads as f64 * iters as f64 * 12.0 * 8.0 * 2.0;
+    // Per CPU second: the rate of a core this process had to itself.
     println!(
-        "{{\"threads\":{threads},\"gflops\":{:.1},\"check\":{sum}}}",
-        flops / dt / 1e9
+        "{{\"threads\":{threads},\"gflops\":{:.1},\"gflops_per_cpu_s\":{:.1},\"check\":{sum}}}",
+        flops / dt / 1e9,
+        flops / cpu / 1e9
     );
     Ok(())
 }

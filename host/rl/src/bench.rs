@@ -39,6 +39,10 @@ pub struct BenchResult {
     pub updates_per_s: f64,
     /// Milliseconds per update.
     pub ms_per_update: f64,
+    /// CPU milliseconds per update, all threads of the process together
+    /// (Linux `schedstat`; `None` elsewhere). On a loaded machine this moves
+    /// less than the wall-clock figures.
+    pub cpu_ms_per_update: Option<f64>,
     /// Threads of the rayon pool it ran in.
     pub threads: usize,
     /// Batch size.
@@ -103,14 +107,32 @@ pub fn run(
         };
     }
     sac.train(warmup.max(1))?;
+    let cpu0 = process_cpu_ns();
     let t0 = Instant::now();
     sac.train(updates)?;
     let dt = t0.elapsed().as_secs_f64();
+    let cpu1 = process_cpu_ns();
     Ok(BenchResult {
         updates_per_s: updates as f64 / dt,
         ms_per_update: 1e3 * dt / updates as f64,
+        cpu_ms_per_update: cpu0
+            .zip(cpu1)
+            .map(|(a, b)| b.saturating_sub(a) as f64 / 1e6 / updates as f64),
         threads: rayon::current_num_threads(),
         batch,
         updates,
     })
+}
+
+/// CPU time of every thread of this process so far, in nanoseconds: the
+/// first field of each `/proc/self/task/*/schedstat`. `None` where that
+/// does not exist (not Linux, or schedstat disabled).
+pub fn process_cpu_ns() -> Option<u64> {
+    let mut total = 0u64;
+    for entry in std::fs::read_dir("/proc/self/task").ok()? {
+        let path = entry.ok()?.path().join("schedstat");
+        let text = std::fs::read_to_string(path).ok()?;
+        total += text.split_whitespace().next()?.parse::<u64>().ok()?;
+    }
+    Some(total)
 }

@@ -15,6 +15,7 @@
 
 use super::conv1::{self, Conv1Plan, KernelPath};
 use super::geometry::*;
+use super::scratch::Scratch;
 use candle_core::{CpuStorage, CustomOp1, Layout, Shape, Tensor};
 use rayon::prelude::*;
 use std::sync::{Arc, Mutex};
@@ -122,6 +123,9 @@ struct Plan {
     be1: [f32; C1],
     be2: [f32; C2],
     idx2: Vec<[u8; TAPS2]>,
+    /// Per first-layer channel: whether batch norm keeps each window's
+    /// maximum (γ ≥ 0) or its minimum.
+    use_max1: [bool; C1],
     path: KernelPath,
 }
 
@@ -163,6 +167,7 @@ impl Plan {
             be1,
             be2,
             idx2,
+            use_max1: g1.map(|g| g >= 0.0),
             path,
         }
     }
@@ -224,59 +229,48 @@ fn pool1(z1: &[f32], bn: &Affine<C1>, m1: &mut [f32], arg1: &mut [u8]) {
     }
 }
 
-/// Maximum and minimum of the raw first-convolution output over each 2 × 2
-/// window, with their positions (the first extreme wins, as in PyTorch's
-/// max-pool). Batch norm is a per-channel affine map, so pooling commutes
-/// with it: a positive scale keeps each window's maximum, a negative one its
-/// minimum. This lets the training forward pool before the batch statistics
-/// are known, while the crop is still in cache.
+/// The extreme of each 2 × 2 window of the raw first-convolution output that
+/// survives batch norm, and its position (flattened, as in `z1`). Batch norm
+/// is a per-channel affine map, so pooling commutes with it: a positive
+/// scale keeps each window's maximum, a negative one its minimum, and the
+/// scale has the sign of γ. This lets the training forward pool before the
+/// batch statistics are known, while the crop is still in cache. The first
+/// extreme in window order wins, as in PyTorch's max-pool.
 #[inline(always)]
-fn extremes1(z1: &[f32], zmax: &mut [f32], zmin: &mut [f32]) {
+fn extremes1(z1: &[f32], use_max: &[bool; C1], ext: &mut [f32], arg: &mut [u8]) {
     for c in 0..C1 {
         let z = &z1[c * P1..(c + 1) * P1];
+        // Negation is exact: the minimum of z is minus the maximum of −z.
+        let sgn = if use_max[c] { 1.0f32 } else { -1.0 };
         for py in 0..HP1 {
-            let (r0, r1) = (
-                &z[2 * py * PH..2 * py * PH + H1],
-                &z[(2 * py + 1) * PH..(2 * py + 1) * PH + H1],
-            );
             let o = c * HP1 * HP1 + py * HP1;
             for px in 0..HP1 {
-                let (a, b, cc, d) = (r0[2 * px], r0[2 * px + 1], r1[2 * px], r1[2 * px + 1]);
-                zmax[o + px] = a.max(b).max(cc.max(d));
-                zmin[o + px] = a.min(b).min(cc.min(d));
+                let p0 = 2 * py * PH + 2 * px;
+                let (a, b) = (sgn * z[p0], sgn * z[p0 + 1]);
+                let (cc, d) = (sgn * z[p0 + PH], sgn * z[p0 + PH + 1]);
+                let (m01, i01) = if b > a { (b, p0 + 1) } else { (a, p0) };
+                let (m23, i23) = if d > cc {
+                    (d, p0 + PH + 1)
+                } else {
+                    (cc, p0 + PH)
+                };
+                let (m, i) = if m23 > m01 { (m23, i23) } else { (m01, i01) };
+                ext[o + px] = sgn * m;
+                arg[o + px] = i as u8;
             }
         }
-    }
-}
-
-/// Position (flattened, as in `z1`) of the first entry of each window equal
-/// to the extreme that [`pool1_from_extremes`] kept: where the gradient goes.
-#[inline(always)]
-fn argext1(z1: &[f32], bn: &Affine<C1>, zmax: &[f32], zmin: &[f32], arg1: &mut [u8]) {
-    for o in 0..POOL1_LEN {
-        let c = o / (HP1 * HP1);
-        let (py, px) = ((o / HP1) % HP1, o % HP1);
-        let v = if bn.scale[c] >= 0.0 { zmax[o] } else { zmin[o] };
-        let p0 = 2 * py * PH + 2 * px;
-        let z = &z1[c * P1..(c + 1) * P1];
-        let mut arg = p0 + PH + 1;
-        for p in [p0 + PH, p0 + 1, p0] {
-            if z[p] == v {
-                arg = p;
-            }
-        }
-        arg1[o] = arg as u8;
     }
 }
 
 /// The pooled map after batch norm and ReLU from the window extremes of
 /// [`extremes1`]; same result as [`pool1`] on the full map.
 #[inline(always)]
-fn pool1_from_extremes(bn: &Affine<C1>, zmax: &[f32], zmin: &[f32], m1: &mut [f32]) {
-    for o in 0..POOL1_LEN {
-        let c = o / (HP1 * HP1);
-        let v = if bn.scale[c] >= 0.0 { zmax[o] } else { zmin[o] };
-        m1[o] = (v * bn.scale[c] + bn.shift[c]).max(0.0);
+fn pool1_from_extremes(bn: &Affine<C1>, ext: &[f32], m1: &mut [f32]) {
+    for c in 0..C1 {
+        let r = c * HP1 * HP1..(c + 1) * HP1 * HP1;
+        for (m, &v) in m1[r.clone()].iter_mut().zip(&ext[r]) {
+            *m = (v * bn.scale[c] + bn.shift[c]).max(0.0);
+        }
     }
 }
 
@@ -351,28 +345,25 @@ fn add_stats2(z: &[f32], s: &mut [f64; C2], ss: &mut [f64; C2]) {
     }
 }
 
-/// What the training forward keeps per chunk for the backward pass.
-#[derive(Debug, Default)]
-struct ChunkFwd {
-    n: usize,
-    z1: Vec<f32>,
-    zmax: Vec<f32>,
-    zmin: Vec<f32>,
-    m1: Vec<f32>,
-    arg1: Vec<u8>,
-    z2: Vec<f32>,
-    out: Vec<f32>,
-    arg2: Vec<u8>,
-    s1: [f64; C1],
-    ss1: [f64; C1],
-    s2: [f64; C2],
-    ss2: [f64; C2],
-}
-
-/// Saved state of a training forward: the backward pass reads it.
+/// Everything a training forward keeps for the backward pass (flat over
+/// the batch, crop-major).
 struct Saved {
     plan: Plan,
-    chunks: Vec<ChunkFwd>,
+    n: usize,
+    /// First-convolution outputs `[n][6][176]`.
+    z1: Scratch<f32>,
+    /// The kept window extreme of each first pool `[n][216]`.
+    zext: Scratch<f32>,
+    /// Its position in `z1` `[n][216]`.
+    arg1: Scratch<u8>,
+    /// First pooled map after batch norm and ReLU `[n][216]`.
+    m1: Scratch<f32>,
+    /// Second-convolution outputs `[n][12][4]`.
+    z2: Scratch<f32>,
+    /// The op's output `[n][12]`.
+    out: Vec<f32>,
+    /// Position of each output's maximum in `z2` `[n][12]`.
+    arg2: Scratch<u8>,
     bn1: Affine<C1>,
     bn2: Affine<C2>,
 }
@@ -401,11 +392,40 @@ fn chunk_range(ci: usize, n: usize) -> std::ops::Range<usize> {
     ci * CHUNK..((ci + 1) * CHUNK).min(n)
 }
 
+/// Splits `v` into per-chunk pieces of `per_crop` values per crop (`None`
+/// for every chunk when `v` is `None`).
+fn chunk_views<T>(
+    v: Option<&mut [T]>,
+    per_crop: usize,
+    n_chunks: usize,
+) -> impl Iterator<Item = Option<&mut [T]>> {
+    let mut it = v.map(|v| v.chunks_mut(CHUNK * per_crop));
+    (0..n_chunks).map(move |_| it.as_mut().and_then(|i| i.next()))
+}
+
+/// One chunk of stage A (first convolution, its statistics, window extremes).
+struct StageA<'a> {
+    ci: usize,
+    z1: Option<&'a mut [f32]>,
+    zext: &'a mut [f32],
+    arg1: Option<&'a mut [u8]>,
+    s1: [f64; C1],
+    ss1: [f64; C1],
+}
+
+/// One chunk of stage B (first batch norm and pool, second convolution).
+struct StageB<'a> {
+    zext: &'a [f32],
+    m1: Option<&'a mut [f32]>,
+    z2: &'a mut [f32],
+    s2: [f64; C2],
+    ss2: [f64; C2],
+}
+
 impl ConvStackOp {
     fn run_eval(&self, plan: &Plan, stats: &BnStats) -> Vec<f32> {
         let bn1 = Affine::new(&stats.mean1, &stats.var1, &plan.g1, &plan.be1);
         let bn2 = Affine::new(&stats.mean2, &stats.var2, &plan.g2, &plan.be2);
-        let n_chunks = self.n.div_ceil(CHUNK);
         let mut out = vec![0.0f32; self.n * FEATURES];
         out.par_chunks_mut(CHUNK * FEATURES)
             .enumerate()
@@ -413,9 +433,8 @@ impl ConvStackOp {
                 with_simd(
                     #[inline(always)]
                     || {
-                        debug_assert!(ci < n_chunks);
-                        let mut planes = vec![0.0f32; PLANES * PLANE];
-                        let mut z1 = vec![0.0f32; C1 * P1];
+                        let mut planes = [0.0f32; PLANES * PLANE];
+                        let mut z1 = [0.0f32; C1 * P1];
                         let mut m1 = [0.0f32; POOL1_LEN];
                         let mut arg1 = [0u8; POOL1_LEN];
                         let mut z2 = [0.0f32; C2 * Q2];
@@ -443,102 +462,112 @@ impl ConvStackOp {
 
     fn run_train(&self, plan: Plan) -> Vec<f32> {
         let n = self.n;
+        let keep = self.keep;
         let n_chunks = n.div_ceil(CHUNK);
-        // Stage A: first convolution and its statistics.
-        let mut chunks: Vec<ChunkFwd> = (0..n_chunks)
-            .into_par_iter()
-            .map(|ci| {
-                with_simd(
-                    #[inline(always)]
-                    || {
-                        let r = chunk_range(ci, n);
-                        let m = r.len();
-                        let mut c = ChunkFwd {
-                            n: m,
-                            z1: if self.keep {
-                                vec![0.0; m * C1 * P1]
-                            } else {
-                                Vec::new()
-                            },
-                            zmax: vec![0.0; m * POOL1_LEN],
-                            zmin: vec![0.0; m * POOL1_LEN],
-                            ..Default::default()
-                        };
-                        let mut planes = vec![0.0f32; PLANES * PLANE];
-                        let mut local = vec![0.0f32; C1 * P1];
-                        for (j, i) in r.enumerate() {
-                            phase_u8_to_planes(
-                                &self.crops[i * CROP_LEN..(i + 1) * CROP_LEN],
-                                &mut planes,
-                            );
-                            let z: &mut [f32] = if self.keep {
-                                &mut c.z1[j * C1 * P1..(j + 1) * C1 * P1]
-                            } else {
-                                &mut local
-                            };
-                            conv1::forward(&plan.conv1, &planes, z, plan.path);
-                            add_stats1(z, &mut c.s1, &mut c.ss1);
-                            let w = j * POOL1_LEN..(j + 1) * POOL1_LEN;
-                            extremes1(z, &mut c.zmax[w.clone()], &mut c.zmin[w]);
-                        }
-                        c
-                    },
-                )
+        let mut z1 = keep.then(|| Scratch::<f32>::uninit(n * C1 * P1));
+        let mut zext = Scratch::<f32>::uninit(n * POOL1_LEN);
+        let mut arg1 = keep.then(|| Scratch::<u8>::uninit(n * POOL1_LEN));
+        let mut m1 = keep.then(|| Scratch::<f32>::uninit(n * POOL1_LEN));
+        let mut z2 = Scratch::<f32>::uninit(n * C2 * Q2);
+        // Stage A: first convolution, its statistics and the window extremes.
+        let mut stage_a: Vec<StageA> = chunk_views(z1.as_deref_mut(), C1 * P1, n_chunks)
+            .zip(zext.chunks_mut(CHUNK * POOL1_LEN))
+            .zip(chunk_views(arg1.as_deref_mut(), POOL1_LEN, n_chunks))
+            .enumerate()
+            .map(|(ci, ((z1, zext), arg1))| StageA {
+                ci,
+                z1,
+                zext,
+                arg1,
+                s1: [0.0; C1],
+                ss1: [0.0; C1],
             })
             .collect();
-        let n1 = n * H1 * H1;
-        let (mean1, var1) = finish_stats(chunks.iter().map(|c| (&c.s1, &c.ss1)), n1);
-        let bn1 = Affine::new(&mean1, &var1, &plan.g1, &plan.be1);
-        // Stage B: normalise, ReLU, pool, second convolution and its statistics.
-        chunks.par_iter_mut().for_each(|c| {
+        stage_a.par_iter_mut().for_each(|c| {
             with_simd(
                 #[inline(always)]
                 || {
-                    c.m1 = vec![0.0; c.n * POOL1_LEN];
-                    if self.keep {
-                        c.arg1 = vec![0; c.n * POOL1_LEN];
-                    }
-                    c.z2 = vec![0.0; c.n * C2 * Q2];
-                    for j in 0..c.n {
+                    let mut planes = [0.0f32; PLANES * PLANE];
+                    let mut local = [0.0f32; C1 * P1];
+                    let mut local_arg = [0u8; POOL1_LEN];
+                    for (j, i) in chunk_range(c.ci, n).enumerate() {
+                        phase_u8_to_planes(
+                            &self.crops[i * CROP_LEN..(i + 1) * CROP_LEN],
+                            &mut planes,
+                        );
+                        let z: &mut [f32] = match c.z1.as_deref_mut() {
+                            Some(z1) => &mut z1[j * C1 * P1..(j + 1) * C1 * P1],
+                            None => &mut local,
+                        };
+                        conv1::forward(&plan.conv1, &planes, z, plan.path);
+                        add_stats1(z, &mut c.s1, &mut c.ss1);
                         let w = j * POOL1_LEN..(j + 1) * POOL1_LEN;
-                        let m1 = &mut c.m1[w.clone()];
-                        pool1_from_extremes(&bn1, &c.zmax[w.clone()], &c.zmin[w.clone()], m1);
-                        if self.keep {
-                            argext1(
-                                &c.z1[j * C1 * P1..(j + 1) * C1 * P1],
-                                &bn1,
-                                &c.zmax[w.clone()],
-                                &c.zmin[w.clone()],
-                                &mut c.arg1[w],
-                            );
-                        }
+                        let arg: &mut [u8] = match c.arg1.as_deref_mut() {
+                            Some(a) => &mut a[w.clone()],
+                            None => &mut local_arg,
+                        };
+                        extremes1(z, &plan.use_max1, &mut c.zext[w], arg);
+                    }
+                },
+            )
+        });
+        let n1 = n * H1 * H1;
+        let (mean1, var1) = finish_stats(stage_a.iter().map(|c| (&c.s1, &c.ss1)), n1);
+        drop(stage_a);
+        let bn1 = Affine::new(&mean1, &var1, &plan.g1, &plan.be1);
+        // Stage B: normalise, ReLU, pool, second convolution and its statistics.
+        let mut stage_b: Vec<StageB> = zext
+            .chunks(CHUNK * POOL1_LEN)
+            .zip(chunk_views(m1.as_deref_mut(), POOL1_LEN, n_chunks))
+            .zip(z2.chunks_mut(CHUNK * C2 * Q2))
+            .map(|((zext, m1), z2)| StageB {
+                zext,
+                m1,
+                z2,
+                s2: [0.0; C2],
+                ss2: [0.0; C2],
+            })
+            .collect();
+        stage_b.par_iter_mut().for_each(|c| {
+            with_simd(
+                #[inline(always)]
+                || {
+                    let mut local = [0.0f32; POOL1_LEN];
+                    let crops = c.zext.len() / POOL1_LEN;
+                    for j in 0..crops {
+                        let w = j * POOL1_LEN..(j + 1) * POOL1_LEN;
+                        let m: &mut [f32] = match c.m1.as_deref_mut() {
+                            Some(m1) => &mut m1[w.clone()],
+                            None => &mut local,
+                        };
+                        pool1_from_extremes(&bn1, &c.zext[w], m);
                         let z2 = &mut c.z2[j * C2 * Q2..(j + 1) * C2 * Q2];
-                        conv2_forward(&plan, m1, z2);
+                        conv2_forward(&plan, m, z2);
                         add_stats2(z2, &mut c.s2, &mut c.ss2);
                     }
                 },
             )
         });
         let n2 = n * Q2;
-        let (mean2, var2) = finish_stats(chunks.iter().map(|c| (&c.s2, &c.ss2)), n2);
+        let (mean2, var2) = finish_stats(stage_b.iter().map(|c| (&c.s2, &c.ss2)), n2);
+        drop(stage_b);
         let bn2 = Affine::new(&mean2, &var2, &plan.g2, &plan.be2);
         // Stage C: normalise, ReLU, final pool.
-        chunks.par_iter_mut().for_each(|c| {
-            c.out = vec![0.0; c.n * FEATURES];
-            c.arg2 = vec![0; c.n * FEATURES];
-            for j in 0..c.n {
-                pool2(
-                    &c.z2[j * C2 * Q2..(j + 1) * C2 * Q2],
-                    &bn2,
-                    &mut c.out[j * FEATURES..(j + 1) * FEATURES],
-                    &mut c.arg2[j * FEATURES..(j + 1) * FEATURES],
-                );
-            }
-        });
-        let mut out = Vec::with_capacity(n * FEATURES);
-        for c in &chunks {
-            out.extend_from_slice(&c.out);
-        }
+        let mut out = vec![0.0f32; n * FEATURES];
+        let mut arg2 = Scratch::<u8>::uninit(n * FEATURES);
+        out.par_chunks_mut(CHUNK * FEATURES)
+            .zip(arg2.par_chunks_mut(CHUNK * FEATURES))
+            .zip(z2.par_chunks(CHUNK * C2 * Q2))
+            .for_each(|((out, arg2), z2)| {
+                for j in 0..out.len() / FEATURES {
+                    pool2(
+                        &z2[j * C2 * Q2..(j + 1) * C2 * Q2],
+                        &bn2,
+                        &mut out[j * FEATURES..(j + 1) * FEATURES],
+                        &mut arg2[j * FEATURES..(j + 1) * FEATURES],
+                    );
+                }
+            });
         *self.batch.lock().expect("batch stats lock") = Some(BatchStats {
             stats: BnStats {
                 mean1,
@@ -549,10 +578,17 @@ impl ConvStackOp {
             n1,
             n2,
         });
-        if self.keep {
+        if let (Some(z1), Some(arg1), Some(m1)) = (z1, arg1, m1) {
             *self.saved.lock().expect("saved state lock") = Some(Saved {
                 plan,
-                chunks,
+                n,
+                z1,
+                zext,
+                arg1,
+                m1,
+                z2,
+                out: out.clone(),
+                arg2,
                 bn1,
                 bn2,
             });
@@ -636,16 +672,13 @@ impl CustomOp1 for ConvStackOp {
             );
         };
         let g = grad_res.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
-        let grad = backward(&saved, &self.crops, self.n, &g);
+        let grad = backward(&saved, &self.crops, &g);
         Ok(Some(Tensor::from_vec(grad, N_PARAMS, arg.device())?))
     }
 }
 
 /// Per-chunk partial sums of the backward pass.
-#[derive(Default)]
 struct ChunkBwd {
-    dy2: Vec<f32>,
-    dy1: Vec<f32>,
     sd2: [f64; C2],
     sdx2: [f64; C2],
     sd1: [f64; C1],
@@ -656,39 +689,60 @@ struct ChunkBwd {
     db1: [f32; C1],
 }
 
-fn backward(saved: &Saved, crops: &[u8], n: usize, g: &[f32]) -> Vec<f32> {
+impl Default for ChunkBwd {
+    fn default() -> Self {
+        ChunkBwd {
+            sd2: [0.0; C2],
+            sdx2: [0.0; C2],
+            sd1: [0.0; C1],
+            sdx1: [0.0; C1],
+            dw2: Vec::new(),
+            db2: [0.0; C2],
+            dw1: Vec::new(),
+            db1: [0.0; C1],
+        }
+    }
+}
+
+fn backward(saved: &Saved, crops: &[u8], g: &[f32]) -> Vec<f32> {
     let Saved {
         plan,
-        chunks,
+        n,
+        z1,
+        zext,
+        arg1,
+        m1,
+        z2,
+        out,
+        arg2,
         bn1,
         bn2,
     } = saved;
+    let n = *n;
+    let n_chunks = n.div_ceil(CHUNK);
+    let mut parts: Vec<ChunkBwd> = (0..n_chunks).map(|_| ChunkBwd::default()).collect();
     // Stage D: final pool and ReLU backward; statistics for the second batch norm.
-    let mut parts: Vec<ChunkBwd> = chunks
-        .par_iter()
+    // dy2 is zero except at each output's maximum.
+    let mut dy2 = Scratch::<f32>::zeroed(n * C2 * Q2);
+    parts
+        .par_iter_mut()
+        .zip(dy2.par_chunks_mut(CHUNK * C2 * Q2))
         .enumerate()
-        .map(|(ci, c)| {
-            let mut b = ChunkBwd {
-                dy2: vec![0.0; c.n * C2 * Q2],
-                ..Default::default()
-            };
-            for j in 0..c.n {
-                let i = ci * CHUNK + j;
+        .for_each(|(ci, (b, dy2))| {
+            for (j, i) in chunk_range(ci, n).enumerate() {
                 for co in 0..C2 {
-                    let f = j * FEATURES + co;
-                    if c.out[f] > 0.0 {
-                        let q = c.arg2[f] as usize;
-                        let d = g[i * FEATURES + co];
-                        b.dy2[j * C2 * Q2 + co * Q2 + q] = d;
-                        let xh = (c.z2[j * C2 * Q2 + co * Q2 + q] - bn2.mean[co]) * bn2.inv_std[co];
+                    let f = i * FEATURES + co;
+                    if out[f] > 0.0 {
+                        let q = arg2[f] as usize;
+                        let d = g[f];
+                        dy2[j * C2 * Q2 + co * Q2 + q] = d;
+                        let xh = (z2[i * C2 * Q2 + co * Q2 + q] - bn2.mean[co]) * bn2.inv_std[co];
                         b.sd2[co] += f64::from(d);
                         b.sdx2[co] += f64::from(d) * f64::from(xh);
                     }
                 }
             }
-            b
-        })
-        .collect();
+        });
     let n2 = (n * Q2) as f64;
     let (sd2, sdx2) = sum_parts(parts.iter().map(|p| (&p.sd2, &p.sdx2)));
     let mut k2a = [0.0f32; C2];
@@ -699,30 +753,34 @@ fn backward(saved: &Saved, crops: &[u8], n: usize, g: &[f32]) -> Vec<f32> {
         k2b[co] = (sd2[co] / n2) as f32;
         k2c[co] = (sdx2[co] / n2) as f32;
     }
-    // Stage E: second batch norm, second conv and first pool backward.
+    // Stage E: second batch norm, second conv and first pool backward. The
+    // first pool's gradient stays sparse: one value per window (at its
+    // extreme's position), zero where the ReLU was off.
+    let mut dp1 = Scratch::<f32>::uninit(n * POOL1_LEN);
     parts
         .par_iter_mut()
-        .zip(chunks.par_iter())
-        .for_each(|(b, c)| {
+        .zip(dp1.par_chunks_mut(CHUNK * POOL1_LEN))
+        .enumerate()
+        .for_each(|(ci, (b, dp1))| {
             with_simd(
                 #[inline(always)]
                 || {
                     b.dw2 = vec![0.0; C2 * TAPS2];
-                    b.dy1 = vec![0.0; c.n * C1 * P1];
                     let mut dz2 = [[0.0f32; C2]; Q2];
                     let mut patch = [[0.0f32; TAPS2]; Q2];
                     let mut dm1 = [0.0f32; POOL1_LEN];
-                    for j in 0..c.n {
+                    for (j, i) in chunk_range(ci, n).enumerate() {
                         for co in 0..C2 {
                             for q in 0..Q2 {
-                                let o = j * C2 * Q2 + co * Q2 + q;
-                                let xh = (c.z2[o] - bn2.mean[co]) * bn2.inv_std[co];
-                                let d = k2a[co] * (b.dy2[o] - k2b[co] - xh * k2c[co]);
+                                let o = i * C2 * Q2 + co * Q2 + q;
+                                let xh = (z2[o] - bn2.mean[co]) * bn2.inv_std[co];
+                                let dy = dy2[o];
+                                let d = k2a[co] * (dy - k2b[co] - xh * k2c[co]);
                                 dz2[q][co] = d;
                                 b.db2[co] += d;
                             }
                         }
-                        let m1 = &c.m1[j * POOL1_LEN..(j + 1) * POOL1_LEN];
+                        let m1 = &m1[i * POOL1_LEN..(i + 1) * POOL1_LEN];
                         for q in 0..Q2 {
                             for t in 0..TAPS2 {
                                 patch[q][t] = m1[plan.idx2[q][t] as usize];
@@ -753,22 +811,34 @@ fn backward(saved: &Saved, crops: &[u8], n: usize, g: &[f32]) -> Vec<f32> {
                                 dm1[plan.idx2[q][t] as usize] += dp[t];
                             }
                         }
-                        let dy1 = &mut b.dy1[j * C1 * P1..(j + 1) * C1 * P1];
-                        let z1 = &c.z1[j * C1 * P1..(j + 1) * C1 * P1];
-                        for (o, (&d, &m)) in dm1.iter().zip(m1).enumerate() {
-                            if m > 0.0 {
-                                let ch = o / (HP1 * HP1);
-                                let p = c.arg1[j * POOL1_LEN + o] as usize;
-                                dy1[ch * P1 + p] = d;
-                                let xh = (z1[ch * P1 + p] - bn1.mean[ch]) * bn1.inv_std[ch];
-                                b.sd1[ch] += f64::from(d);
-                                b.sdx1[ch] += f64::from(d) * f64::from(xh);
+                        let ext = &zext[i * POOL1_LEN..(i + 1) * POOL1_LEN];
+                        let dp1 = &mut dp1[j * POOL1_LEN..(j + 1) * POOL1_LEN];
+                        for ch in 0..C1 {
+                            let r = ch * HP1 * HP1..(ch + 1) * HP1 * HP1;
+                            let (mut sd, mut sdx) = (0.0f64, 0.0f64);
+                            for (((out, &d), &m), &z) in dp1[r.clone()]
+                                .iter_mut()
+                                .zip(&dm1[r.clone()])
+                                .zip(&m1[r.clone()])
+                                .zip(&ext[r])
+                            {
+                                if m > 0.0 {
+                                    *out = d;
+                                    let xh = (z - bn1.mean[ch]) * bn1.inv_std[ch];
+                                    sd += f64::from(d);
+                                    sdx += f64::from(d) * f64::from(xh);
+                                } else {
+                                    *out = 0.0;
+                                }
                             }
+                            b.sd1[ch] += sd;
+                            b.sdx1[ch] += sdx;
                         }
                     }
                 },
             )
         });
+    drop(dy2);
     let n1 = (n * H1 * H1) as f64;
     let (sd1, sdx1) = sum_parts(parts.iter().map(|p| (&p.sd1, &p.sdx1)));
     let mut k1a = [0.0f32; C1];
@@ -780,47 +850,47 @@ fn backward(saved: &Saved, crops: &[u8], n: usize, g: &[f32]) -> Vec<f32> {
         k1c[c] = (sdx1[c] / n1) as f32;
     }
     // Stage F: first batch norm backward and the first conv's weight gradient.
-    parts
-        .par_iter_mut()
-        .zip(chunks.par_iter())
-        .enumerate()
-        .for_each(|(ci, (b, c))| {
-            with_simd(
-                #[inline(always)]
-                || {
-                    let mut lanes = vec![0.0f32; C1 * TAPS1 * conv1::LANES];
-                    let mut db_lanes = vec![0.0f32; C1 * P1];
-                    let mut planes = vec![0.0f32; PLANES * PLANE];
-                    let mut dz1 = vec![0.0f32; C1 * P1];
-                    for j in 0..c.n {
-                        let i = ci * CHUNK + j;
-                        phase_u8_to_planes(&crops[i * CROP_LEN..(i + 1) * CROP_LEN], &mut planes);
-                        let z1 = &c.z1[j * C1 * P1..(j + 1) * C1 * P1];
-                        let dy1 = &b.dy1[j * C1 * P1..(j + 1) * C1 * P1];
-                        for ch in 0..C1 {
-                            // dz = a·(dy − b − c·(z − μ)·s) = a·dy − a·c·s·z + a·(c·s·μ − b), masked.
-                            let k_dy = k1a[ch];
-                            let k_z = -k1a[ch] * k1c[ch] * bn1.inv_std[ch];
-                            let k_0 =
-                                k1a[ch] * (k1c[ch] * bn1.inv_std[ch] * bn1.mean[ch] - k1b[ch]);
-                            let z = &z1[ch * P1..(ch + 1) * P1];
-                            let dy = &dy1[ch * P1..(ch + 1) * P1];
-                            for (p, d) in dz1[ch * P1..(ch + 1) * P1].iter_mut().enumerate() {
-                                *d = VALID_P1[p] * (k_dy * dy[p] + k_z * z[p] + k_0);
-                            }
-                        }
-                        for (acc, d) in db_lanes.iter_mut().zip(&dz1) {
-                            *acc += d;
-                        }
-                        conv1::weight_grad(&plan.conv1, &planes, &dz1, &mut lanes, plan.path);
-                    }
-                    b.dw1 = conv1::reduce_lanes(&lanes);
+    parts.par_iter_mut().enumerate().for_each(|(ci, b)| {
+        with_simd(
+            #[inline(always)]
+            || {
+                let mut lanes = Scratch::<f32>::zeroed(C1 * TAPS1 * conv1::LANES);
+                let mut db_lanes = [0.0f32; C1 * P1];
+                let mut planes = [0.0f32; PLANES * PLANE];
+                let mut dz1 = [0.0f32; C1 * P1];
+                for i in chunk_range(ci, n) {
+                    phase_u8_to_planes(&crops[i * CROP_LEN..(i + 1) * CROP_LEN], &mut planes);
+                    let z1 = &z1[i * C1 * P1..(i + 1) * C1 * P1];
+                    let dp1 = &dp1[i * POOL1_LEN..(i + 1) * POOL1_LEN];
+                    let arg1 = &arg1[i * POOL1_LEN..(i + 1) * POOL1_LEN];
                     for ch in 0..C1 {
-                        b.db1[ch] = db_lanes[ch * P1..(ch + 1) * P1].iter().sum();
+                        // dz = a·(dy − b − c·(z − μ)·s) = a·dy − a·c·s·z + a·(c·s·μ − b),
+                        // zero at garbage positions; dy is nonzero only at the pool's picks.
+                        let k_dy = k1a[ch];
+                        let k_z = -k1a[ch] * k1c[ch] * bn1.inv_std[ch];
+                        let k_0 = k1a[ch] * (k1c[ch] * bn1.inv_std[ch] * bn1.mean[ch] - k1b[ch]);
+                        let z = &z1[ch * P1..(ch + 1) * P1];
+                        let dz = &mut dz1[ch * P1..(ch + 1) * P1];
+                        for ((d, &zv), &v) in dz.iter_mut().zip(z).zip(&VALID_P1) {
+                            *d = v * (k_z * zv + k_0);
+                        }
+                        let r = ch * HP1 * HP1..(ch + 1) * HP1 * HP1;
+                        for (&g, &p) in dp1[r.clone()].iter().zip(&arg1[r]) {
+                            dz[p as usize] += k_dy * g;
+                        }
                     }
-                },
-            )
-        });
+                    for (acc, d) in db_lanes.iter_mut().zip(&dz1) {
+                        *acc += d;
+                    }
+                    conv1::weight_grad(&plan.conv1, &planes, &dz1, &mut lanes, plan.path);
+                }
+                b.dw1 = conv1::reduce_lanes(&lanes);
+                for ch in 0..C1 {
+                    b.db1[ch] = db_lanes[ch * P1..(ch + 1) * P1].iter().sum();
+                }
+            },
+        )
+    });
     // Gather, in chunk order.
     let mut grad = vec![0.0f64; N_PARAMS];
     for b in &parts {

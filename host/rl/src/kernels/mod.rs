@@ -7,6 +7,7 @@
 pub mod conv1;
 pub mod conv_stack;
 pub mod geometry;
+pub mod scratch;
 
 pub use conv_stack::{BatchStats, BnMode, BnStats, forward_eval, forward_train};
 pub use conv1::KernelPath;
