@@ -1,0 +1,9 @@
+// program: high_level
+// expect: rejected:extern
+// why: links another crate from the sysroot
+extern crate std as s;
+pub fn high_level(state: &State) -> Result<Action, String> {
+    let l = state.goal_letter().ok_or("no letter")?;
+    let b = state.goal_bowl().ok_or("no bowl")?;
+    Ok(if state.is_holding() { place(b) } else { pick(l) })
+}
