@@ -11,7 +11,7 @@
 //! Absent objects (present flag 0) are masked out as attention keys.
 
 use crate::heads::{DenseMlp, Grads, Tape};
-use crate::kernels::{self, BnStats, KernelPath, geometry};
+use crate::kernels::{self, BatchStats, BnStats, KernelPath, geometry};
 use crate::params::Init;
 use candle_core::{D, Result, Tensor, Var};
 use std::sync::Arc;
@@ -144,9 +144,26 @@ impl AttentionEncoder {
 
     /// Encodes a batch into `[batch, 32]`; training modes update the running statistics.
     pub fn forward(&mut self, obs: &ObsBatch, mode: Mode) -> Result<Tensor> {
+        let (f, stats) = self.forward_stats(obs, mode)?;
+        if let Some(stats) = stats {
+            self.running.update_running(&stats);
+        }
+        Ok(f)
+    }
+
+    /// As [`AttentionEncoder::forward`] without touching the running
+    /// statistics: training modes return the batch statistics instead, for
+    /// the caller to apply with [`BnStats::update_running`] (so that
+    /// independent forwards can run at the same time and still update the
+    /// statistics in their sequential order).
+    pub fn forward_stats(
+        &self,
+        obs: &ObsBatch,
+        mode: Mode,
+    ) -> Result<(Tensor, Option<BatchStats>)> {
         let (b, n) = (obs.batch, self.objects);
         let crops = b * n;
-        let feat = match mode {
+        let (feat, stats) = match mode {
             Mode::Train | Mode::TrainNoGrad => {
                 let (f, stats) = kernels::forward_train(
                     self.conv.as_tensor(),
@@ -155,16 +172,18 @@ impl AttentionEncoder {
                     mode == Mode::Train,
                     self.path,
                 )?;
-                self.running.update_running(&stats);
-                f
+                (f, Some(stats))
             }
-            Mode::Eval => kernels::forward_eval(
-                self.conv.as_tensor(),
-                obs.crops.clone(),
-                crops,
-                &self.running,
-                self.path,
-            )?,
+            Mode::Eval => (
+                kernels::forward_eval(
+                    self.conv.as_tensor(),
+                    obs.crops.clone(),
+                    crops,
+                    &self.running,
+                    self.path,
+                )?,
+                None,
+            ),
         };
         let feat = self
             .fc1
@@ -184,7 +203,7 @@ impl AttentionEncoder {
         let mixed = attn.matmul(&v)?.reshape((crops, TOKEN_DIM))?;
         let out = self.o.forward(&mixed)?.reshape((b, n * TOKEN_DIM))?;
         let h = self.fc2.forward(&out)?.relu()?;
-        self.fc3.forward(&h)?.relu()
+        Ok((self.fc3.forward(&h)?.relu()?, stats))
     }
 }
 
@@ -211,6 +230,27 @@ impl Encoder {
         match self {
             Encoder::Attention(e) => e.forward(obs, mode),
             Encoder::Flat(_) => Ok(obs.extras.clone()),
+        }
+    }
+
+    /// Encodes a batch without updating running statistics; see
+    /// [`AttentionEncoder::forward_stats`].
+    pub fn forward_stats(
+        &self,
+        obs: &ObsBatch,
+        mode: Mode,
+    ) -> Result<(Tensor, Option<BatchStats>)> {
+        match self {
+            Encoder::Attention(e) => e.forward_stats(obs, mode),
+            Encoder::Flat(_) => Ok((obs.extras.clone(), None)),
+        }
+    }
+
+    /// Applies batch statistics from [`Encoder::forward_stats`] to the
+    /// running statistics (nothing for `None` or a flat encoder).
+    pub fn apply_stats(&mut self, stats: Option<&BatchStats>) {
+        if let (Some(r), Some(s)) = (self.running_mut(), stats) {
+            r.update_running(s);
         }
     }
 
@@ -313,6 +353,20 @@ impl Actor {
         self.encoder.forward(obs, mode)
     }
 
+    /// As [`Actor::features`], returning the batch statistics instead of applying them.
+    pub fn features_stats(
+        &self,
+        obs: &ObsBatch,
+        mode: Mode,
+    ) -> Result<(Tensor, Option<BatchStats>)> {
+        self.encoder.forward_stats(obs, mode)
+    }
+
+    /// Applies batch statistics from [`Actor::features_stats`].
+    pub fn apply_stats(&mut self, stats: Option<&BatchStats>) {
+        self.encoder.apply_stats(stats);
+    }
+
     /// The head on plain features: mean and raw log-std.
     pub fn head(&self, features: &Tensor) -> Result<ActorTape> {
         let rows = features.dim(0)?;
@@ -384,6 +438,20 @@ impl Critic {
     /// Encoder features of a batch.
     pub fn features(&mut self, obs: &ObsBatch, mode: Mode) -> Result<Tensor> {
         self.encoder.forward(obs, mode)
+    }
+
+    /// As [`Critic::features`], returning the batch statistics instead of applying them.
+    pub fn features_stats(
+        &self,
+        obs: &ObsBatch,
+        mode: Mode,
+    ) -> Result<(Tensor, Option<BatchStats>)> {
+        self.encoder.forward_stats(obs, mode)
+    }
+
+    /// Applies batch statistics from [`Critic::features_stats`].
+    pub fn apply_stats(&mut self, stats: Option<&BatchStats>) {
+        self.encoder.apply_stats(stats);
     }
 
     /// Both Q values (`[rows]` each) of `x = features ‖ action`, with tapes.

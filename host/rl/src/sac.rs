@@ -475,9 +475,51 @@ impl Sac {
         let next = obs::batch_from_rows(next_crops, &next_floats, n, objects)?;
         let inv_n = 1.0 / n as f32;
 
-        // Action by the current actor for the sampled states: a ~ π(·|s).
-        let f_actor = self.actor.features(&obs, Mode::Train)?;
-        let head = self.actor.head(&f_actor.detach())?;
+        // The four encoder forwards of this step do not depend on each other
+        // (the critic's parameters change only at its optimiser step below),
+        // so they run side by side; running statistics are then updated in
+        // SB3's order (actor: observations, then next observations; critic:
+        // observations). Noise is drawn afterwards in SB3's order.
+        let (actor, critic, target) = (&self.actor, &self.critic, &self.critic_target);
+        let ((r_actor, r_next), (r_target, r_critic)) = rayon::join(
+            || {
+                rayon::join(
+                    // Action by the current actor for the sampled states: a ~ π(·|s).
+                    || -> candle_core::Result<_> {
+                        let (f, st) = actor.features_stats(&obs, Mode::Train)?;
+                        let head = actor.head(&f.detach())?;
+                        Ok((f, st, head))
+                    },
+                    || -> candle_core::Result<_> {
+                        let (f, st) = actor.features_stats(&next, Mode::TrainNoGrad)?;
+                        Ok((st, actor.head(&f.detach())?))
+                    },
+                )
+            },
+            || {
+                rayon::join(
+                    || -> candle_core::Result<_> {
+                        let (f, _) = target.features_stats(&next, Mode::Eval)?;
+                        f.detach().flatten_all()?.to_vec1::<f32>()
+                    },
+                    || -> candle_core::Result<_> {
+                        let (f, st) = critic.features_stats(&obs, Mode::Train)?;
+                        let fc = f.detach().flatten_all()?.to_vec1::<f32>()?;
+                        let x = concat_rows(&fc, &actions, n)?;
+                        let q = critic.q_values(&x)?;
+                        Ok((f, st, fc.len() / n, q))
+                    },
+                )
+            },
+        );
+        let (f_actor, st_actor, head) = r_actor?;
+        let (st_next, h_next) = r_next?;
+        let f_target = r_target?;
+        let (f_critic, st_critic, width, [(q1, t1), (q2, t2)]) = r_critic?;
+        self.actor.apply_stats(st_actor.as_ref());
+        self.actor.apply_stats(st_next.as_ref());
+        self.critic.apply_stats(st_critic.as_ref());
+
         let eps = self.noise(n);
         let (a_pi, log_prob) = squash_rows(&head.mu, &head.log_std_raw, &eps, a);
         let mean_log_prob = log_prob.iter().map(|&v| f64::from(v)).sum::<f64>() / n as f64;
@@ -503,12 +545,9 @@ impl Sac {
 
         // Soft Bellman target: y = r + γ(1 − d)(min Q̄(s', a') − α log π(a'|s')), a' ~ π(·|s').
         let target_q: Vec<f32> = {
-            let f_next = self.actor.features(&next, Mode::TrainNoGrad)?.detach();
-            let h = self.actor.head(&f_next)?;
             let eps_n = self.noise(n);
-            let (a_next, lp_next) = squash_rows(&h.mu, &h.log_std_raw, &eps_n, a);
-            let f_t = self.critic_target.features(&next, Mode::Eval)?.detach();
-            let x = concat_rows(&f_t.flatten_all()?.to_vec1::<f32>()?, &a_next, n)?;
+            let (a_next, lp_next) = squash_rows(&h_next.mu, &h_next.log_std_raw, &eps_n, a);
+            let x = concat_rows(&f_target, &a_next, n)?;
             let [(q1, _), (q2, _)] = self.critic_target.q_values(&x)?;
             let gamma = self.cfg.gamma as f32;
             (0..n)
@@ -519,11 +558,6 @@ impl Sac {
         };
 
         // Critic: J_Q = ½ Σᵢ E[(Qᵢ(s, a) − y)²] (SAC paper eq. 5).
-        let f_critic = self.critic.features(&obs, Mode::Train)?;
-        let fc = f_critic.detach().flatten_all()?.to_vec1::<f32>()?;
-        let width = fc.len() / n;
-        let x = concat_rows(&fc, &actions, n)?;
-        let [(q1, t1), (q2, t2)] = self.critic.q_values(&x)?;
         let mut critic_loss = 0.0f64;
         let mut d1 = vec![0.0f32; n];
         let mut d2 = vec![0.0f32; n];
