@@ -87,9 +87,10 @@ pub struct RgbdImage {
 }
 
 impl RgbdImage {
-    /// Number of pixels.
+    /// Number of pixels (saturating: a declared size too large to count is
+    /// `usize::MAX`, which no buffer matches).
     pub fn len(&self) -> usize {
-        self.width as usize * self.height as usize
+        (self.width as usize).saturating_mul(self.height as usize)
     }
 
     /// True when the image has no pixels.
@@ -100,13 +101,15 @@ impl RgbdImage {
     /// Checks that the buffers match the stated size; returns what is wrong.
     pub fn validate(&self) -> Result<(), String> {
         let n = self.len();
-        if self.rgb.len() != n * 3 {
+        // Checked: a guest may declare u32::MAX x u32::MAX, whose byte count
+        // overflows usize (found by tests/tests/fuzz_boundary.rs).
+        if n.checked_mul(3) != Some(self.rgb.len()) {
             return Err(format!(
                 "rgb has {} bytes, a {}x{} image needs {}",
                 self.rgb.len(),
                 self.width,
                 self.height,
-                n * 3
+                u128::from(self.width) * u128::from(self.height) * 3
             ));
         }
         if self.depth.len() != n {
@@ -437,4 +440,31 @@ pub struct Transition {
     pub terminated: bool,
     /// The episode was cut by the step limit (bootstrapping continues).
     pub truncated: bool,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Found by the boundary fuzz test: a guest declaring a
+    /// u32::MAX x u32::MAX image made `validate` overflow (a panic in debug
+    /// builds) instead of refusing it.
+    #[test]
+    fn huge_declared_sizes_are_refused_not_overflowed() {
+        let img = RgbdImage {
+            width: u32::MAX,
+            height: u32::MAX,
+            rgb: vec![],
+            depth: vec![],
+        };
+        let e = img.validate().unwrap_err();
+        assert!(e.contains("55340232195358851075"), "{e}");
+        let ok = RgbdImage {
+            width: 2,
+            height: 1,
+            rgb: vec![0; 6],
+            depth: vec![0.0; 2],
+        };
+        assert_eq!(ok.validate(), Ok(()));
+    }
 }
