@@ -5,6 +5,7 @@
 use crate::heads::Grads;
 use crate::params::ParamSet;
 use candle_core::{Result, Tensor};
+use rayon::prelude::*;
 
 /// Adam state for one optimiser group.
 #[derive(Debug, Clone, PartialEq)]
@@ -54,19 +55,23 @@ impl Adam {
         let step_size = (self.lr / bc1) as f32;
         let bc2_sqrt = bc2.sqrt() as f32;
         let (b1, b2, eps) = (self.beta1 as f32, self.beta2 as f32, self.eps as f32);
-        for (i, (_, var)) in params.entries().iter().enumerate() {
-            let Some(g) = grads.get(&var.as_tensor().id()) else {
-                continue;
-            };
-            let mut p = var.as_tensor().flatten_all()?.to_vec1::<f32>()?;
-            let (m, v) = (&mut self.m[i], &mut self.v[i]);
-            for j in 0..p.len() {
-                m[j] = b1 * m[j] + (1.0 - b1) * g[j];
-                v[j] = b2 * v[j] + (1.0 - b2) * g[j] * g[j];
-                p[j] -= step_size * m[j] / (v[j].sqrt() / bc2_sqrt + eps);
-            }
-            var.set(&Tensor::from_vec(p, var.shape(), var.device())?)?;
-        }
+        // Parameters are independent: update them in parallel (same arithmetic).
+        params
+            .entries()
+            .par_iter()
+            .zip(self.m.par_iter_mut().zip(self.v.par_iter_mut()))
+            .try_for_each(|((_, var), (m, v))| -> Result<()> {
+                let Some(g) = grads.get(&var.as_tensor().id()) else {
+                    return Ok(());
+                };
+                let mut p = var.as_tensor().flatten_all()?.to_vec1::<f32>()?;
+                for j in 0..p.len() {
+                    m[j] = b1 * m[j] + (1.0 - b1) * g[j];
+                    v[j] = b2 * v[j] + (1.0 - b2) * g[j] * g[j];
+                    p[j] -= step_size * m[j] / (v[j].sqrt() / bc2_sqrt + eps);
+                }
+                var.set(&Tensor::from_vec(p, var.shape(), var.device())?)
+            })?;
         Ok(())
     }
 }

@@ -456,7 +456,9 @@ impl Critic {
 
     /// Both Q values (`[rows]` each) of `x = features ‖ action`, with tapes.
     pub fn q_values(&self, x: &Tensor) -> Result<[(Vec<f32>, Tape); 2]> {
-        Ok([self.q[0].forward(x)?, self.q[1].forward(x)?])
+        // Independent heads: side by side.
+        let (a, b) = rayon::join(|| self.q[0].forward(x), || self.q[1].forward(x));
+        Ok([a?, b?])
     }
 
     /// Backward through Q head `i` from `∂L/∂Qᵢ`; returns `∂L/∂x`.

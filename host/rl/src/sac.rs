@@ -567,9 +567,20 @@ impl Sac {
             d1[r] = e1 * inv_n;
             d2[r] = e2 * inv_n;
         }
-        let mut grads = Grads::new();
-        let dx1 = self.critic.q_backward(0, &t1, d1, &mut grads)?;
-        let dx2 = self.critic.q_backward(1, &t2, d2, &mut grads)?;
+        // The twin heads' backward passes touch disjoint parameters: side by side.
+        let critic = &self.critic;
+        let (r1, r2) = rayon::join(
+            || -> candle_core::Result<_> {
+                let mut g = Grads::new();
+                Ok((critic.q_backward(0, &t1, d1, &mut g)?, g))
+            },
+            || -> candle_core::Result<_> {
+                let mut g = Grads::new();
+                Ok((critic.q_backward(1, &t2, d2, &mut g)?, g))
+            },
+        );
+        let ((dx1, mut grads), (dx2, grads2)) = (r1?, r2?);
+        grads.extend(grads2);
         let cols = width + a;
         let mut d_feat = vec![0.0f32; n * width];
         for r in 0..n {
@@ -607,8 +618,12 @@ impl Sac {
                 g2[r] = -inv_n;
             }
         }
-        let dxa = self.critic.q_backward_input(0, &pt1, g1)?;
-        let dxb = self.critic.q_backward_input(1, &pt2, g2)?;
+        let critic = &self.critic;
+        let (dxa, dxb) = rayon::join(
+            || critic.q_backward_input(0, &pt1, g1),
+            || critic.q_backward_input(1, &pt2, g2),
+        );
+        let (dxa, dxb) = (dxa?, dxb?);
         let mut d_action = vec![0.0f32; n * a];
         for r in 0..n {
             for j in 0..a {
