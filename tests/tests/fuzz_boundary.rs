@@ -551,3 +551,20 @@ fn odd_host_inputs_to_the_reference_plugins_fail_typed() {
         counts.borrow()
     );
 }
+
+/// Regression (found by `random_guest_outputs_are_refused_typed_or_used_safely`):
+/// a simulator declaring a u32::MAX x u32::MAX image with empty buffers made
+/// the host's size check overflow and panic; it must be refused as invalid.
+#[test]
+fn a_huge_declared_image_is_refused_not_a_host_panic() {
+    let host = host();
+    let mut sim = host
+        .open(&plugins_build::artifact("fixture-fuzz-sim"))
+        .unwrap()
+        .into_sim()
+        .unwrap();
+    sim.configure("width=4294967295\nheight=4294967295\nrgb_len=0\ndepth_len=0\nmask_len=0\n")
+        .unwrap();
+    let e = sim.reset(1, &task()).unwrap_err();
+    assert_eq!(e.limit(), Some(explorllm_api::Limit::InvalidValue), "{e}");
+}
