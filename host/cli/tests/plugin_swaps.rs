@@ -473,3 +473,68 @@ fn bad_plugin_choices_are_refused_before_any_work() {
         false,
     );
 }
+
+#[test]
+fn plugins_list_shows_every_nameable_plugin_with_kind_version_and_source() {
+    component("sim_kinematic.wasm");
+    let out = ok(&["plugins", "list", "--json"]);
+    let rows: Vec<serde_json::Value> = out
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("one JSON object per line"))
+        .collect();
+    let find = |spec_end: &str| {
+        rows.iter()
+            .find(|r| r["spec"].as_str().unwrap().ends_with(spec_end))
+            .unwrap_or_else(|| panic!("no {spec_end} in:\n{out}"))
+    };
+    // Every built-in of every kind a config section takes.
+    for (spec, kind, section) in [
+        ("builtin:rapier-tabletop", "sim-backend", "[sim]"),
+        ("builtin:toy-tabletop", "sim-backend", "[sim]"),
+        (
+            "builtin:pixel",
+            "object-detector",
+            "[detector] or [eval.detector]",
+        ),
+        ("builtin:toy-rule", "exploration-policy", "[policy]"),
+        ("builtin:sac", "rl-algorithm", "[algorithm]"),
+        ("builtin:toy-tabular", "rl-algorithm", "[algorithm]"),
+        ("builtin:default", "perception", "[perception]"),
+        ("builtin:template", "planner", "[planner]"),
+    ] {
+        let r = find(spec);
+        assert_eq!(r["kind"], kind, "{r}");
+        assert_eq!(r["section"], section, "{r}");
+        assert_eq!(r["version"], env!("CARGO_PKG_VERSION"), "{r}");
+        assert!(r["source"].as_str().unwrap().starts_with("built in"), "{r}");
+    }
+    // The components, with what they report and the file they come from.
+    for (file, kind, name) in [
+        ("sim_kinematic.wasm", "sim-backend", "toy-tabletop"),
+        ("detector_pixel.wasm", "object-detector", "pixel"),
+        ("policy_rule.wasm", "exploration-policy", "toy-rule"),
+        (
+            "explorllm_policy_template.wasm",
+            "exploration-policy",
+            "llm-policy",
+        ),
+        ("algorithm_tabular.wasm", "rl-algorithm", "toy-tabular"),
+    ] {
+        let r = find(&format!("/{file}"));
+        assert_eq!(r["kind"], kind, "{r}");
+        assert_eq!(r["name"], name, "{r}");
+        assert_eq!(r["version"], "0.1.0", "{r}");
+        assert!(r["ok"].as_bool().unwrap(), "{r}");
+        assert!(
+            Path::new(r["source"].as_str().unwrap()).exists(),
+            "the source is the file: {r}"
+        );
+    }
+    // A component the host refuses is listed as refused, with the reason.
+    let r = find("/hostile_wrong_version.wasm");
+    assert!(!r["ok"].as_bool().unwrap());
+    assert!(
+        r["description"].as_str().unwrap().contains("version"),
+        "{r}"
+    );
+}
