@@ -408,7 +408,9 @@ fn one_line(text: &str, e: &toml::de::Error) -> String {
     for l in text.lines().take(line_no) {
         let l = l.trim();
         if l.starts_with('[') {
-            table = l.trim_matches(|c| c == '[' || c == ']').trim().to_string();
+            // `[name]` or `[[name]]`, possibly followed by a `# comment`.
+            let inner = l.trim_start_matches('[');
+            table = inner.split(']').next().unwrap_or("").trim().to_string();
         }
     }
     let line = text.lines().nth(line_no - 1).unwrap_or("").trim();

@@ -46,6 +46,12 @@ fn unknown_keys_name_the_file_the_line_and_the_dotted_key() {
     );
     let (path, msg) = error_of(&text);
     assert_one_line(&msg, &path, "detector.setings");
+
+    // A comment after a table header is not part of the table's name.
+    let text = toy_text().replace("[train]", "[train]   # the schedule");
+    let text = text.replace("epsilon = 0.2", "epsilonn = 0.2");
+    let (path, msg) = error_of(&text);
+    assert_one_line(&msg, &path, "`train.epsilonn`");
 }
 
 #[test]
