@@ -39,6 +39,10 @@ pub struct EvalArgs {
     /// Step cap per episode (default: the config's evaluation cap).
     #[arg(long)]
     pub max_steps: Option<u32>,
+    /// Sample the agent's actions instead of taking the mode (default: the
+    /// mode, as the paper); separates a mean that misses from an unlearned task.
+    #[arg(long)]
+    pub stochastic: bool,
     /// Print the JSON line (always printed last; this flag drops the table).
     #[arg(long)]
     pub json: bool,
@@ -88,6 +92,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
         detector: args.detector,
         seed: args.seed,
         max_steps: args.max_steps,
+        stochastic: args.stochastic,
     };
     let source = if args.checkpoint.extension().is_some_and(|e| e == "toml") {
         EvalSource::Config(&args.checkpoint)

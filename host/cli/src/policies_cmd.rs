@@ -322,6 +322,7 @@ fn generate(args: GenerateArgs) -> anyhow::Result<ExitCode> {
         episodes: args.episodes,
         seed: args.eval_seed,
         steps_per_command: 4,
+        stochastic: false,
     };
     let host = PluginHost::new(SandboxLimits::default())?;
     let mut rows = Vec::new();

@@ -84,6 +84,10 @@ pub struct EvalSpec {
     pub seed: u64,
     /// Steps per SH command for the planner baselines.
     pub steps_per_command: u32,
+    /// Sample the learner's action instead of taking its mode (the paper and
+    /// SB3's `evaluate_policy` default: the mode). Sampling tells a policy
+    /// whose mean misses apart from one that has not learned the task.
+    pub stochastic: bool,
 }
 
 /// One evaluation episode.
@@ -144,8 +148,26 @@ pub struct EvalReport {
     pub epsilon: Option<f64>,
     /// Training seed of the agent.
     pub train_seed: Option<u64>,
+    /// Success by the letter the instruction names first (SH: the letter to
+    /// pick), in letter order: which shapes the agent has not mastered.
+    #[serde(default)]
+    pub per_letter: Vec<LetterOutcome>,
+    /// The learner's actions were sampled, not its mode (`--stochastic`).
+    #[serde(default)]
+    pub stochastic: bool,
     /// Wall time of the evaluation, seconds.
     pub wall_s: f64,
+}
+
+/// Evaluation episodes that named one letter first.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LetterOutcome {
+    /// The letter, e.g. `O`.
+    pub letter: String,
+    /// Episodes whose instruction named it first.
+    pub episodes: u32,
+    /// Their success rate.
+    pub success_rate: f64,
 }
 
 impl EvalReport {
@@ -155,7 +177,11 @@ impl EvalReport {
             "| method | task | init | colours | letters | detector | episodes | success | low-level err | high-level err | mean return |\n\
              |---|---|---|---|---|---|---|---|---|---|---|\n\
              | {} | {} | {} | {} | {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.3} |\n",
-            self.method,
+            if self.stochastic {
+                format!("{} (sampled)", self.method)
+            } else {
+                self.method.clone()
+            },
             self.task.to_uppercase(),
             self.init.to_uppercase(),
             self.colors,
@@ -235,8 +261,15 @@ pub fn evaluate(
     let mut repairs = RepairCounts::default();
     let mut faults = 0u64;
     let mut outcomes = Vec::with_capacity(spec.episodes as usize);
+    let mut first_letters = Vec::with_capacity(spec.episodes as usize);
     for k in 0..spec.episodes {
         env.reset(derive_seed(spec.seed, "eval-episode", u64::from(k)))?;
+        first_letters.push(
+            env.goal()
+                .pick
+                .and_then(|i| env.perceived().objects.get(i as usize))
+                .map(|o| o.name.clone()),
+        );
         let mut o = EpisodeOutcome::default();
         let max = spec.task.max_steps;
         let record = |o: &mut EpisodeOutcome, r: &explorllm_api::StepResult| {
@@ -257,7 +290,7 @@ pub fn evaluate(
                     .ok_or_else(|| need("a learner checkpoint"))?;
                 while o.steps < max {
                     let a = l
-                        .act(&env.perceived().agent, true)
+                        .act(&env.perceived().agent, !spec.stochastic)
                         .map_err(|e| Error::plugin("learner.act (evaluation)", e))?;
                     let s = env.step(&a)?;
                     if record(&mut o, &s.result) {
@@ -329,7 +362,7 @@ pub fn evaluate(
                             break;
                         }
                         let a = l
-                            .act(&env.perceived().agent, true)
+                            .act(&env.perceived().agent, !spec.stochastic)
                             .map_err(|e| Error::plugin("learner.act (evaluation)", e))?;
                         let s = env.step(&a)?;
                         if record(&mut o, &s.result) {
@@ -363,6 +396,22 @@ pub fn evaluate(
     let rate =
         |f: &dyn Fn(&EpisodeOutcome) -> bool| outcomes.iter().filter(|o| f(o)).count() as f64 / n;
     let [task, init, colors, letters] = task_str(&spec.task);
+    let mut by_letter: std::collections::BTreeMap<String, (u32, u32)> = Default::default();
+    for (o, l) in outcomes.iter().zip(&first_letters) {
+        if let Some(l) = l {
+            let e = by_letter.entry(l.clone()).or_default();
+            e.0 += 1;
+            e.1 += u32::from(o.success);
+        }
+    }
+    let per_letter = by_letter
+        .into_iter()
+        .map(|(letter, (n, ok))| LetterOutcome {
+            letter,
+            episodes: n,
+            success_rate: f64::from(ok) / f64::from(n),
+        })
+        .collect();
     Ok(EvalReport {
         method: method_name.to_string(),
         mode: method,
@@ -386,6 +435,8 @@ pub fn evaluate(
         train_step: None,
         epsilon: None,
         train_seed: None,
+        per_letter,
+        stochastic: spec.stochastic && method != Method::Cap,
         wall_s: t0.elapsed().as_secs_f64(),
     })
 }
@@ -421,6 +472,8 @@ pub struct EvalRequest {
     pub seed: u64,
     /// Step cap; `None` = the config's evaluation cap for the task.
     pub max_steps: Option<u32>,
+    /// Sample the learner's actions instead of taking the mode.
+    pub stochastic: bool,
 }
 
 /// Where `eval` reads its agent and config from.
@@ -480,6 +533,7 @@ pub fn eval_request(
         episodes: req.episodes,
         seed: req.seed,
         steps_per_command: config.planner.steps_per_command,
+        stochastic: req.stochastic,
     };
     let mut learner = None;
     if req.method != Method::Cap {

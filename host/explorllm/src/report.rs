@@ -208,10 +208,19 @@ pub fn report(dir: &Path) -> Result<Report> {
         });
     }
     let mut methods: BTreeMap<String, Vec<&EvalReport>> = BTreeMap::new();
+    // Baselines, and agents evaluated with sampled actions (`eval
+    // --stochastic`): the runs' own final evaluations take the mode.
     for e in evals.iter().filter(|e| {
-        e.colors == "seen" && e.letters == "seen" && !e.method.starts_with("ExploRLLM (")
+        e.colors == "seen"
+            && e.letters == "seen"
+            && (e.stochastic || !e.method.starts_with("ExploRLLM ("))
     }) {
-        methods.entry(e.method.clone()).or_default().push(e);
+        let label = if e.stochastic {
+            format!("{}, sampled actions", e.method)
+        } else {
+            e.method.clone()
+        };
+        methods.entry(label).or_default().push(e);
     }
     for (m, reps) in &methods {
         let mut cells = BTreeMap::new();

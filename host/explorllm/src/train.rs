@@ -558,6 +558,7 @@ pub fn train(
                 episodes: config.eval.periodic_episodes,
                 seed: EVAL_SEED,
                 steps_per_command: config.planner.steps_per_command,
+                stochastic: false,
             };
             let rep = evaluate(
                 Method::Agent,
@@ -659,6 +660,7 @@ pub fn train(
             episodes: config.eval.episodes,
             seed: EVAL_SEED,
             steps_per_command: config.planner.steps_per_command,
+            stochastic: false,
         };
         let mut rep = evaluate(
             Method::Agent,

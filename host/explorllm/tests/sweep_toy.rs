@@ -72,9 +72,26 @@ fn sweep_runs_skips_finished_runs_and_reports() -> anyhow::Result<()> {
         serde_json::to_string(&cap)? + "\n",
     )?;
 
+    // An agent evaluated with sampled actions gets its own row; the same
+    // agent's mode evaluation is already in its run and is not counted twice.
+    let mode = results[0].1.as_ref().unwrap().final_eval[0].clone();
+    let mut sampled = mode.clone();
+    sampled.stochastic = true;
+    std::fs::write(
+        dir.join("evals/agent.jsonl"),
+        serde_json::to_string(&mode)? + "\n" + &serde_json::to_string(&sampled)? + "\n",
+    )?;
+
     let rep = explorllm::report::report(dir)?;
     assert_eq!(rep.runs, (4, 4));
-    assert_eq!(rep.table1.len(), 3, "two ε rows and CaP");
+    assert_eq!(rep.table1.len(), 4, "two ε rows, CaP and the sampled agent");
+    assert!(
+        rep.table1
+            .iter()
+            .any(|r| r.label == format!("{}, sampled actions", mode.method)),
+        "{:?}",
+        rep.table1.iter().map(|r| &r.label).collect::<Vec<_>>()
+    );
     assert_eq!(rep.table1[0].cells["success SH-NO"].n, 2);
     assert!(rep.table1[0].cells.contains_key("success SH-AO"));
     assert_eq!(rep.table2.len(), 3);

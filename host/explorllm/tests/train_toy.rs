@@ -98,12 +98,41 @@ fn trains_evaluates_and_beats_plain_rl() -> anyhow::Result<()> {
         detector: DetectorChoice::Gt,
         seed: 0,
         max_steps: None,
+        stochastic: false,
     };
     let rep = eval_request(EvalSource::Checkpoint(&t.path().join("eps02")), &reg, &req)?;
     assert_eq!(
         rep.success_rate, s_with,
         "eval CHECKPOINT reproduces the final evaluation"
     );
+    // The per-letter split covers every episode and adds up to the total.
+    let n: u32 = rep.per_letter.iter().map(|l| l.episodes).sum();
+    assert_eq!(n, 30, "{:?}", rep.per_letter);
+    let ok: f64 = rep
+        .per_letter
+        .iter()
+        .map(|l| l.success_rate * f64::from(l.episodes))
+        .sum();
+    assert!((ok / 30.0 - rep.success_rate).abs() < 1e-9);
+    assert!(!rep.stochastic);
+    // Sampled actions are marked as such and are reproducible from the checkpoint.
+    let sampled = EvalRequest {
+        stochastic: true,
+        ..req.clone()
+    };
+    let s1 = eval_request(
+        EvalSource::Checkpoint(&t.path().join("eps02")),
+        &reg,
+        &sampled,
+    )?;
+    let s2 = eval_request(
+        EvalSource::Checkpoint(&t.path().join("eps02")),
+        &reg,
+        &sampled,
+    )?;
+    assert!(s1.stochastic && s1.markdown().contains("(sampled)"));
+    assert_eq!(s1.success_rate, s2.success_rate);
+    assert_eq!(s1.mean_return, s2.mean_return);
     std::fs::write(t.path().join("cap.toml"), config(0.2, 400, 0).to_toml())?;
     let cap = eval_request(
         EvalSource::Config(&t.path().join("cap.toml")),
