@@ -111,3 +111,24 @@ fn unreadable_configs_name_the_file() {
         assert_one_line(&msg, &path, "cannot read config");
     }
 }
+
+/// Every config shipped in `examples/` loads, including the keys the
+/// algorithm's settings table carries.
+#[test]
+fn every_shipped_example_loads() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "toml") {
+            let c = ExperimentConfig::load(&p).unwrap_or_else(|e| panic!("{e}"));
+            assert!(c.train.total_steps > 0, "{}", p.display());
+            n += 1;
+        }
+    }
+    assert!(
+        n >= 10,
+        "only {n} example configs found in {}",
+        dir.display()
+    );
+}
