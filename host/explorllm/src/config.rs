@@ -183,12 +183,21 @@ impl TaskSection {
         }
     }
 
-    /// The evaluation step cap: the configured one, else 5 (SH) or 15 (LH).
+    /// The evaluation step cap of `task`: the configured one when `task` is
+    /// the task trained on, else 5 (SH) or 15 (LH). An SH agent evaluated on
+    /// the LH task through a planner (Socratic Models, Inner Monologue) gets
+    /// the LH cap, not the SH `eval_max_steps`: three letters need at least
+    /// six steps.
     pub fn eval_steps(&self, task: TaskName) -> u32 {
-        self.eval_max_steps.unwrap_or(match task {
+        let default = match task {
             TaskName::Sh => 5,
             TaskName::Lh => 15,
-        })
+        };
+        if task == self.task {
+            self.eval_max_steps.unwrap_or(default)
+        } else {
+            default
+        }
     }
 }
 

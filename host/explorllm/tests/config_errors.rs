@@ -132,3 +132,20 @@ fn every_shipped_example_loads() {
         dir.display()
     );
 }
+
+/// `eval_max_steps` caps the task trained on; the other task keeps its own
+/// default (an SH agent driven through the LH task by a planner needs ≥ 6 steps).
+#[test]
+fn the_evaluation_cap_belongs_to_the_trained_task() {
+    use explorllm::config::TaskName;
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    let sh = ExperimentConfig::load(&dir.join("sh-paper.toml")).unwrap();
+    let mut capped = sh.task.clone();
+    capped.eval_max_steps = Some(3);
+    assert_eq!(capped.eval_steps(TaskName::Sh), 3);
+    assert_eq!(capped.eval_steps(TaskName::Lh), 15);
+    assert_eq!(sh.task.eval_steps(TaskName::Sh), 5);
+    let lh = ExperimentConfig::load(&dir.join("lh-paper.toml")).unwrap();
+    assert_eq!(lh.task.eval_steps(TaskName::Lh), 15);
+    assert_eq!(lh.task.eval_steps(TaskName::Sh), 5);
+}
