@@ -155,6 +155,15 @@ fn eps_label(e: f64) -> String {
 
 const SETTINGS: [&str; 4] = ["SH-NO", "SH-AO", "LH-NO", "LH-AO"];
 
+/// A method's row label; agents evaluated with sampled actions get their own row.
+fn row_label(e: &EvalReport) -> String {
+    if e.stochastic {
+        format!("{}, sampled actions", e.method)
+    } else {
+        e.method.clone()
+    }
+}
+
 fn setting(r: &EvalReport) -> String {
     format!("{}-{}", r.task.to_uppercase(), r.init.to_uppercase())
 }
@@ -215,12 +224,7 @@ pub fn report(dir: &Path) -> Result<Report> {
             && e.letters == "seen"
             && (e.stochastic || !e.method.starts_with("ExploRLLM ("))
     }) {
-        let label = if e.stochastic {
-            format!("{}, sampled actions", e.method)
-        } else {
-            e.method.clone()
-        };
-        methods.entry(label).or_default().push(e);
+        methods.entry(row_label(e)).or_default().push(e);
     }
     for (m, reps) in &methods {
         let mut cells = BTreeMap::new();
@@ -305,7 +309,7 @@ pub fn report(dir: &Path) -> Result<Report> {
             ("seen", "unseen") => "Unseen Letters",
             _ => "Unseen Both",
         };
-        t3.entry(e.method.clone())
+        t3.entry(row_label(e))
             .or_default()
             .entry(col.into())
             .or_default()
