@@ -51,8 +51,11 @@ pub struct RunData {
     pub total: u64,
     /// (step, return, success) per episode.
     pub episodes: Vec<(u64, f64, bool)>,
-    /// (step, success rate) per periodic evaluation.
+    /// (step, success rate) per periodic evaluation, of the first
+    /// evaluated initialisation only.
     pub evals: Vec<(u64, f64)>,
+    /// Steps between periodic evaluations (`[eval].every`; 0 = none).
+    pub eval_every: u64,
     /// Final evaluations (empty when unfinished).
     pub final_eval: Vec<EvalReport>,
     /// Window of the training return.
@@ -77,7 +80,9 @@ pub fn load_run(dir: &Path) -> Result<RunData> {
     let mut evals = Vec::new();
     let ev = dir.join("eval.csv");
     if ev.exists() {
-        for r in read_csv(&ev)?.1 {
+        let rows = read_csv(&ev)?.1;
+        let first_init = rows.first().map(|r| r[1].clone());
+        for r in rows.iter().filter(|r| Some(&r[1]) == first_init.as_ref()) {
             evals.push((parse(&r[0], &ev)?, parse(&r[3], &ev)?));
         }
     }
@@ -95,6 +100,7 @@ pub fn load_run(dir: &Path) -> Result<RunData> {
         total: config.train.total_steps,
         episodes,
         evals,
+        eval_every: config.eval.every,
         final_eval,
         window: config.train.window,
     })
@@ -345,6 +351,30 @@ pub fn report(dir: &Path) -> Result<Report> {
     Ok(rep)
 }
 
+/// The periodic-evaluation curve of a group of runs (one ε, several seeds):
+/// (step, mean, std, seeds) per scheduled evaluation. A run evaluates at the
+/// first episode boundary after each multiple of `[eval].every`, so seeds
+/// evaluate a few steps apart; the evaluations are matched by their multiple
+/// of `every`, not by their exact step.
+pub fn eval_curve(group: &[&RunData]) -> Vec<(f64, f64, f64, usize)> {
+    let mut slots: BTreeMap<u64, (Vec<u64>, Vec<f64>)> = BTreeMap::new();
+    for r in group {
+        for &(s, v) in &r.evals {
+            let key = s.checked_div(r.eval_every).unwrap_or(s);
+            let e = slots.entry(key).or_default();
+            e.0.push(s);
+            e.1.push(v);
+        }
+    }
+    slots
+        .values()
+        .map(|(steps, v)| {
+            let x = steps.iter().sum::<u64>() as f64 / steps.len() as f64;
+            (x, mean(v), std(v), v.len())
+        })
+        .collect()
+}
+
 fn curves(by_eps: &BTreeMap<u64, Vec<&RunData>>, out: &Path) -> Result<()> {
     let mut ret_series = Vec::new();
     let mut eval_series = Vec::new();
@@ -383,19 +413,14 @@ fn curves(by_eps: &BTreeMap<u64, Vec<&RunData>>, out: &Path) -> Result<()> {
             points: pts,
             band: Some(band),
         });
-        let mut steps: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
-        for r in group {
-            for &(s, v) in &r.evals {
-                steps.entry(s).or_default().push(v);
-            }
-        }
+        let curve = eval_curve(group);
         eval_series.push(Series {
             name,
-            points: steps.iter().map(|(&s, v)| (s as f64, mean(v))).collect(),
+            points: curve.iter().map(|&(x, m, _, _)| (x, m)).collect(),
             band: Some(
-                steps
+                curve
                     .iter()
-                    .map(|(&s, v)| (s as f64, mean(v) - std(v), mean(v) + std(v)))
+                    .map(|&(x, m, s, _)| (x, m - s, m + s))
                     .collect(),
             ),
         });

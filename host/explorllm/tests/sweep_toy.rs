@@ -84,6 +84,21 @@ fn sweep_runs_skips_finished_runs_and_reports() -> anyhow::Result<()> {
 
     let rep = explorllm::report::report(dir)?;
     assert_eq!(rep.runs, (4, 4));
+    // The evaluation curve pairs the seeds' k-th evaluations even where they
+    // fell on different steps (each waits for an episode boundary).
+    for eps in [0.0, 0.5] {
+        let runs = p
+            .runs
+            .iter()
+            .filter(|r| r.epsilon == eps)
+            .map(|r| explorllm::report::load_run(&dir.join(&r.dir)))
+            .collect::<Result<Vec<_>, _>>()?;
+        let group: Vec<_> = runs.iter().collect();
+        let curve = explorllm::report::eval_curve(&group);
+        println!("ε = {eps}: {curve:?}");
+        assert_eq!(curve.len(), runs[0].evals.len(), "{curve:?}");
+        assert!(curve.iter().all(|c| c.3 == 2), "{curve:?}");
+    }
     assert_eq!(rep.table1.len(), 4, "two ε rows, CaP and the sampled agent");
     assert!(
         rep.table1
