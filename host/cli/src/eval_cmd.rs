@@ -51,14 +51,14 @@ pub struct EvalArgs {
     pub save: Option<PathBuf>,
 }
 
-fn parse_task(s: &str) -> Result<TaskName, String> {
+pub(crate) fn parse_task(s: &str) -> Result<TaskName, String> {
     match s {
         "sh" => Ok(TaskName::Sh),
         "lh" => Ok(TaskName::Lh),
         _ => Err("use sh or lh".into()),
     }
 }
-fn parse_init(s: &str) -> Result<InitName, String> {
+pub(crate) fn parse_init(s: &str) -> Result<InitName, String> {
     match s {
         "no" => Ok(InitName::No),
         "ao" => Ok(InitName::Ao),
@@ -72,7 +72,7 @@ fn parse_split(s: &str) -> Result<SplitName, String> {
         _ => Err("use seen or unseen".into()),
     }
 }
-fn parse_detector(s: &str) -> Result<DetectorChoice, String> {
+pub(crate) fn parse_detector(s: &str) -> Result<DetectorChoice, String> {
     match s {
         "gt" => Ok(DetectorChoice::Gt),
         "pixel" => Ok(DetectorChoice::Pixel),

@@ -9,6 +9,7 @@ mod frames_cmd;
 mod perception_cmd;
 mod plugins_cmd;
 mod policies_cmd;
+mod qmap_cmd;
 mod sac_cmd;
 mod sim_cmd;
 mod swap_bench;
@@ -46,6 +47,8 @@ enum Command {
     Frames(frames_cmd::FramesArgs),
     /// Evaluate a checkpoint or a baseline; one JSON line last.
     Eval(eval_cmd::EvalArgs),
+    /// The critic's Q over the pick residual against the actor's mode (PNG per scene).
+    Qmap(qmap_cmd::QmapArgs),
     /// Train over a grid of epsilon values and seeds (local workers or Slurm).
     Sweep(sweep_cmd::SweepArgs),
     /// Tables and curves of a sweep folder.
@@ -93,6 +96,7 @@ fn main() -> std::process::ExitCode {
         Command::Train(args) => train_cmd::run(args),
         Command::Eval(args) => eval_cmd::run(args),
         Command::Frames(args) => frames_cmd::run(args),
+        Command::Qmap(args) => qmap_cmd::run(args),
         Command::Sweep(args) => sweep_cmd::run(args),
         Command::Report(args) => sweep_cmd::report(args),
         Command::Bench(BenchCommand::Env(args)) => sim_cmd::bench_env(args),

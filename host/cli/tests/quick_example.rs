@@ -130,6 +130,42 @@ fn quick_example_generates_trains_and_evaluates() {
     let rate = agent["success_rate"].as_f64().unwrap();
     assert!((0.0..=1.0).contains(&rate));
 
+    // The critic's Q over the pick residual, drawn for two scenes.
+    let qdir = tmp.path().join("qmap");
+    let q = last_json(&explorllm(&[
+        "qmap",
+        run_s,
+        "--episodes",
+        "2",
+        "--grid",
+        "7",
+        "--out",
+        qdir.to_str().unwrap(),
+    ]));
+    assert_eq!(q["train_step"], 240);
+    assert_eq!(q["scenes"], 2);
+    let lines = std::fs::read_to_string(qdir.join("qmap.jsonl")).unwrap();
+    assert_eq!(lines.lines().count(), 2, "{lines}");
+    for l in lines.lines() {
+        let scene: serde_json::Value = serde_json::from_str(l).unwrap();
+        let png = PathBuf::from(scene["png"].as_str().unwrap());
+        let bytes = std::fs::read(&png).unwrap_or_else(|e| panic!("{}: {e}", png.display()));
+        assert_eq!(&bytes[1..4], b"PNG", "{} is not a PNG", png.display());
+        let (best, worst) = (
+            scene["q_best"].as_f64().unwrap(),
+            scene["q_worst"].as_f64().unwrap(),
+        );
+        let at_mode = scene["q_mode"].as_f64().unwrap();
+        assert!(worst <= best && at_mode.is_finite(), "{scene}");
+    }
+    let in_letters: u64 = q["per_letter"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| l["scenes"].as_u64().unwrap())
+        .sum();
+    assert_eq!(in_letters, q["right_picks"].as_u64().unwrap());
+
     let cap = last_json(&explorllm(&[
         "eval",
         config_s,

@@ -31,6 +31,7 @@ pub mod planner;
 pub mod plot;
 pub mod plugins;
 pub mod preflight;
+pub mod qmap;
 pub mod report;
 pub mod rng;
 pub mod stats;

@@ -72,6 +72,19 @@ pub struct Squashed {
     pub log_prob: Tensor,
 }
 
+/// What [`Sac::probe`] reads out of the networks for one state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Probe {
+    /// The actor's mean before the tanh (`tanh(mu)` is the deterministic action).
+    pub mu: Vec<f32>,
+    /// The actor's log-std, clamped as sampling clamps it.
+    pub log_std: Vec<f32>,
+    /// The first critic's Q of each probed action.
+    pub q1: Vec<f32>,
+    /// The second critic's Q of each probed action.
+    pub q2: Vec<f32>,
+}
+
 /// Reparameterised sample of SB3's squashed diagonal Gaussian from noise `ε`.
 pub fn squash(mu: &Tensor, log_std: &Tensor, noise: &Tensor) -> candle_core::Result<Squashed> {
     // u = μ + σ·ε; log N(u; μ, σ) = −ε²/2 − log σ − log √(2π) (its gradient
@@ -364,6 +377,54 @@ impl Sac {
             .map(|_| self.rng_act.sample(StandardNormal))
             .collect();
         Ok(squash_rows(&head.mu, &head.log_std_raw, &noise, a).0)
+    }
+
+    /// Diagnostics: the actor's Gaussian in one state and the critic's twin
+    /// Q values of `actions` there, all in evaluation mode (running batch-norm
+    /// statistics), changing nothing. `explorllm qmap` draws these.
+    pub fn probe(
+        &mut self,
+        observation: &AgentObservation,
+        actions: &[Vec<f32>],
+    ) -> Result<Probe, RlError> {
+        let a = self.cfg.action_dim;
+        if let Some(bad) = actions.iter().find(|x| x.len() != a) {
+            return Err(RlError::Input(format!(
+                "probe action of {} values given to a learner with {a}-dimensional actions",
+                bad.len()
+            )));
+        }
+        let rec = self.record_of_agent(observation)?;
+        let batch = obs::batch_from_rows(rec.crops.clone(), &rec.floats, 1, self.objects())?;
+        let f = self.actor.features(&batch, Mode::Eval)?.detach();
+        let head = self.actor.head(&f)?;
+        let log_std = head
+            .log_std_raw
+            .iter()
+            .map(|l| l.clamp(LOG_STD_MIN, LOG_STD_MAX))
+            .collect();
+        let n = actions.len();
+        let (mut q1, mut q2) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        if n > 0 {
+            let fc = self
+                .critic
+                .features(&batch, Mode::Eval)?
+                .detach()
+                .flatten_all()?
+                .to_vec1::<f32>()?;
+            let repeated: Vec<f32> = fc.iter().copied().cycle().take(fc.len() * n).collect();
+            let flat: Vec<f32> = actions.iter().flatten().copied().collect();
+            let x = concat_rows(&repeated, &flat, n)?;
+            let [(p1, _), (p2, _)] = self.critic.q_values(&x)?;
+            q1 = p1;
+            q2 = p2;
+        }
+        Ok(Probe {
+            mu: head.mu,
+            log_std,
+            q1,
+            q2,
+        })
     }
 
     /// [`Algorithm::act`] for vector observations (MLP policy).

@@ -385,3 +385,42 @@ fn configure_takes_toml_settings_and_refuses_typos() -> Result<()> {
     assert!(e.contains("batch_sise"), "{e}");
     Ok(())
 }
+
+#[test]
+fn probe_reads_the_mode_and_the_critic_without_changing_the_learner() -> Result<()> {
+    let mut sac = Sac::new(attention_cfg(), 21)?;
+    fill_attention(&mut sac, 24, 5)?;
+    sac.train(3)?;
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let o = random_observation(&mut rng, 6);
+    let before = sac.act(&o, true)?;
+    let a1: Vec<f32> = (0..ACTION_DIM)
+        .map(|_| rng.random_range(-1.0..1.0))
+        .collect();
+    let a2: Vec<f32> = (0..ACTION_DIM)
+        .map(|_| rng.random_range(-1.0..1.0))
+        .collect();
+    let p = sac.probe(&o, &[a1.clone(), a2.clone(), a1.clone()])?;
+    // The deterministic action is tanh of the probed mean.
+    let mode: Vec<f32> = p.mu.iter().map(|m| m.tanh()).collect();
+    assert_eq!(mode, before);
+    assert_eq!(p.log_std.len(), ACTION_DIM);
+    assert!(p.log_std.iter().all(|l| (-20.0..=2.0).contains(l)));
+    // Rows are independent: the same action gives the same Q wherever it sits
+    // in the batch, and alone.
+    assert_eq!(p.q1.len(), 3);
+    assert_eq!(p.q1[0], p.q1[2]);
+    assert_eq!(p.q2[0], p.q2[2]);
+    assert_ne!(
+        p.q1[0], p.q1[1],
+        "different actions, same Q: the action is not read"
+    );
+    let alone = sac.probe(&o, std::slice::from_ref(&a2))?;
+    assert!((alone.q1[0] - p.q1[1]).abs() < 1e-5);
+    // Nothing changed: the mode is the same afterwards.
+    assert_eq!(sac.act(&o, true)?, before);
+    // A wrong action length is refused with the lengths named.
+    let e = sac.probe(&o, &[vec![0.0; 3]]).unwrap_err().to_string();
+    assert!(e.contains('3') && e.contains('9'), "{e}");
+    Ok(())
+}

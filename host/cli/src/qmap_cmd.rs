@@ -1,0 +1,78 @@
+//! `explorllm qmap RUN ...`: the critic's Q over the pick residual, drawn
+//! over the crop with the actor's mode; one JSON line last.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use explorllm::Registry;
+use explorllm::config::{InitName, TaskName};
+use explorllm::eval::DetectorChoice;
+use explorllm::qmap::{QmapRequest, qmap};
+
+use crate::eval_cmd::{parse_detector, parse_init, parse_task};
+
+/// Arguments of `explorllm qmap`.
+///
+/// Example: `explorllm qmap runs/sh-paper --init no --episodes 12 --out runs/sh-paper/qmap`
+/// writes one PNG per scene (crop; min(Q1, Q2) over the residual grid;
+/// where the suction cup holds) with the actor's mode, its ±1σ box and the
+/// critic's best residual marked, `qmap.jsonl` with one line per scene, and
+/// prints per letter how often the mode and the best point hold.
+#[derive(clap::Args, Debug)]
+pub struct QmapArgs {
+    /// A run folder or checkpoint folder of a built-in SAC agent.
+    pub checkpoint: PathBuf,
+    /// sh | lh.
+    #[arg(long, default_value = "sh", value_parser = parse_task)]
+    pub task: TaskName,
+    /// no | ao.
+    #[arg(long, default_value = "no", value_parser = parse_init)]
+    pub init: InitName,
+    /// Scenes: the first states of this many evaluation episodes.
+    #[arg(long, default_value_t = 12)]
+    pub episodes: u32,
+    /// gt (the training detector) | pixel (the config's [eval.detector]).
+    #[arg(long, default_value = "pixel", value_parser = parse_detector)]
+    pub detector: DetectorChoice,
+    /// Seed of the evaluation episodes (the scenes of `eval --seed`).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Grid points per residual axis, odd (29 = one per pixel of ±14 px).
+    #[arg(long, default_value_t = 29)]
+    pub grid: u32,
+    /// Output folder (default: CHECKPOINT/qmap).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Runs `explorllm qmap`.
+pub fn run(args: QmapArgs) -> anyhow::Result<ExitCode> {
+    let req = QmapRequest {
+        task: args.task,
+        init: args.init,
+        episodes: args.episodes,
+        detector: args.detector,
+        seed: args.seed,
+        grid: args.grid,
+        out: args.out.unwrap_or_else(|| args.checkpoint.join("qmap")),
+    };
+    let rep = qmap(&args.checkpoint, &Registry::with_builtins(), &req)?;
+    println!(
+        "| letter | scenes | mode holds | best-Q point holds | σ (px) | |mode| (px) | |best| (px) |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    for l in &rep.per_letter {
+        println!(
+            "| {} | {} | {:.2} | {:.2} | {:.1} | {:.1} | {:.1} |",
+            l.object,
+            l.scenes,
+            l.mode_graspable,
+            l.best_graspable,
+            l.mean_sigma_px,
+            l.mean_mode_radius_px,
+            l.mean_best_radius_px
+        );
+    }
+    println!("{}", serde_json::to_string(&rep)?);
+    Ok(ExitCode::SUCCESS)
+}
