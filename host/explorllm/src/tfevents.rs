@@ -78,6 +78,20 @@ pub fn scalar_event(wall_time: f64, step: i64, scalars: &[(&str, f32)]) -> Vec<u
     e
 }
 
+/// Serialises an `Event` carrying `SessionLog { status: START }` at `step`.
+/// TensorBoard takes every such event after a run's first as a restart and
+/// drops the run's earlier events whose step is `step` or later.
+pub fn session_start_event(wall_time: f64, step: i64) -> Vec<u8> {
+    let mut e = Vec::new();
+    e.push(0x09);
+    e.extend_from_slice(&wall_time.to_le_bytes());
+    e.push(0x10);
+    varint(step as u64, &mut e);
+    // session_log (field 7) { status (field 1) = START (1) }.
+    len_field(0x3a, &[0x08, 0x01], &mut e);
+    e
+}
+
 fn version_event(wall_time: f64) -> Vec<u8> {
     let mut e = Vec::new();
     e.push(0x09);
@@ -161,6 +175,16 @@ impl EventWriter {
         out.write_all(&record(&version_event(t)))?;
         out.flush()?;
         Ok(EventWriter { path, out })
+    }
+
+    /// Marks a session start at `step`: write it at step 0 when a run
+    /// starts and at the first step not covered by the checkpoint when it
+    /// resumes, so that TensorBoard discards what the interrupted session
+    /// logged after its checkpoint instead of drawing it twice.
+    pub fn session_start(&mut self, step: u64) -> std::io::Result<()> {
+        self.out
+            .write_all(&record(&session_start_event(now(), step as i64)))?;
+        self.out.flush()
     }
 
     /// The file written.

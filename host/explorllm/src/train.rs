@@ -337,6 +337,9 @@ pub fn train(
     let tb_dir = out.join("tb");
     let mut tb =
         EventWriter::create(&tb_dir).map_err(|e| Error::io("cannot create", &tb_dir, e))?;
+    // A resumed session restarts at the step after its checkpoint.
+    tb.session_start(keep.map_or(0, |s| s + 1))
+        .map_err(|e| Error::io("cannot write", tb.path(), e))?;
 
     let mut mix_rng = state.mix_rng.restore().map_err(|m| Error::Checkpoint {
         path: out.into(),
@@ -499,6 +502,8 @@ pub fn train(
                 tb.flush()
                     .map_err(|e| Error::io("cannot write", tb.path(), e))?;
                 metrics_csv.flush()?;
+                // Episodes too, so that a running job can be watched.
+                episodes_csv.flush()?;
             }
             if opts.stop_at.is_some_and(|s| state.step >= s) {
                 episodes_csv.flush()?;

@@ -49,3 +49,54 @@ fn tensorboard_reads_our_scalars() -> anyhow::Result<()> {
     assert!(text.contains("[(10, 1.0), (20, 2.0), (30, 3.0)]"), "{text}");
     Ok(())
 }
+
+#[test]
+fn tensorboard_drops_what_a_resumed_session_logs_again() -> anyhow::Result<()> {
+    let probe = std::process::Command::new("python3")
+        .args(["-c", "import tensorboard"])
+        .output();
+    if !probe.map(|o| o.status.success()).unwrap_or(false) {
+        eprintln!(
+            "skipped: python3 cannot import tensorboard (pip install tensorboard to run this check)"
+        );
+        return Ok(());
+    }
+    let t = tempfile::tempdir()?;
+    // The first session logs 10..40, then is killed; its checkpoint was at 20.
+    let mut w = EventWriter::create(t.path())?;
+    w.session_start(0)?;
+    for step in [10u64, 20, 30, 40] {
+        w.scalars(step, &[("train/recent_return", step as f32 / 10.0)])?;
+    }
+    w.flush()?;
+    drop(w);
+    // The resumed session starts after step 20; its first row is at 40 (the
+    // old session's 30 must go too, which TensorBoard's out-of-order check
+    // alone would keep).
+    let mut w = EventWriter::create(t.path())?;
+    w.session_start(21)?;
+    for step in [40u64, 50] {
+        w.scalars(step, &[("train/recent_return", -(step as f32))])?;
+    }
+    w.flush()?;
+    let script = format!(
+        "from tensorboard.backend.event_processing.event_accumulator import EventAccumulator\n\
+         a = EventAccumulator({:?}); a.Reload()\n\
+         print([(e.step, e.value) for e in a.Scalars('train/recent_return')])\n",
+        t.path().display().to_string()
+    );
+    let out = std::process::Command::new("python3")
+        .args(["-c", &script])
+        .output()?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.contains("[(10, 1.0), (20, 2.0), (40, -40.0), (50, -50.0)]"),
+        "{text}"
+    );
+    Ok(())
+}
