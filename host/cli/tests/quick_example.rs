@@ -144,6 +144,7 @@ fn quick_example_generates_trains_and_evaluates() {
     ]));
     assert_eq!(q["train_step"], 240);
     assert_eq!(q["scenes"], 2);
+    assert_eq!(q["grasp_source"], "simulator");
     let lines = std::fs::read_to_string(qdir.join("qmap.jsonl")).unwrap();
     assert_eq!(lines.lines().count(), 2, "{lines}");
     for l in lines.lines() {

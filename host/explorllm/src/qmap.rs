@@ -6,10 +6,13 @@
 //! action, keeps its primitive and object, and sweeps the two residual
 //! components over a grid covering the whole residual range. At every grid
 //! point it records the critic's `min(Q₁, Q₂)` and whether the suction cup
-//! would hold there, estimated from the crop's height channel with the
-//! simulator's footprint rule (`suction_grid`² samples over
-//! `suction_window_m`, more than `suction_threshold` of them within
-//! `suction_tolerance_m` of the highest one). One PNG per episode shows the
+//! would hold there. With the built-in tabletop that answer is exact: a
+//! second simulator replays the scene from its seed and runs its own
+//! suction probe at the point. Other simulators get an estimate from the
+//! crop's height channel with the tabletop's footprint rule
+//! (`suction_grid`² samples over `suction_window_m`, more than
+//! `suction_threshold` of them within `suction_tolerance_m` of the highest
+//! one). One PNG per episode shows the
 //! crop, the Q map and the graspable region with the actor's mode, its
 //! one-σ box and the critic's best residual marked; the summary says per
 //! letter how often the mode and the critic's best point are graspable.
@@ -115,6 +118,9 @@ pub struct QmapReport {
     pub right_picks: u32,
     /// Per letter, over the right picks.
     pub per_letter: Vec<QmapLetter>,
+    /// Where "holds" comes from: `simulator` (the built-in tabletop's own
+    /// suction probe on a replay of the scene) or `crop-estimate`.
+    pub grasp_source: String,
     /// The folder written.
     pub out: String,
 }
@@ -356,14 +362,33 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
     };
     let suction = Suction::of(&config)?;
     let task = eval_task(&config, req.task, req.init);
-    let mut env = build_env(&config, registry, task, &detector)?;
+    // With the built-in tabletop, a second copy of the simulator replays each
+    // scene (reset is a function of the seed) and answers exactly where the
+    // cup would hold; other simulators get the estimate from the crop.
+    let mut twin = match &config.sim.plugin {
+        PluginSpec::Builtin(name) if name == "rapier-tabletop" => {
+            let s = explorllm_sim::SimSettings::from_toml(&config.sim.settings_text(&[]))
+                .map_err(|e| Error::Usage(format!("the run's [sim] settings: {e}")))?;
+            Some(
+                explorllm_sim::RapierTabletop::with_settings(s)
+                    .map_err(|e| Error::Usage(format!("the simulator for qmap: {e}")))?,
+            )
+        }
+        _ => None,
+    };
+    let mut env = build_env(&config, registry, task.clone(), &detector)?;
     std::fs::create_dir_all(&req.out)
         .map_err(|e| Error::io("cannot create", req.out.clone(), e))?;
     let g = req.grid as usize;
     let step = 2.0 / (g - 1) as f32;
     let mut scenes = Vec::new();
     for k in 0..req.episodes {
-        env.reset(derive_seed(req.seed, "eval-episode", u64::from(k)))?;
+        let scene_seed = derive_seed(req.seed, "eval-episode", u64::from(k));
+        env.reset(scene_seed)?;
+        if let Some(t) = twin.as_mut() {
+            t.reset_episode(scene_seed, &task)
+                .map_err(|e| Error::Usage(format!("the simulator for qmap: {e}")))?;
+        }
         let perceived = env.perceived().clone();
         let goal = env.goal();
         let probe0 = sac
@@ -396,14 +421,31 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
         let centre = perceived.objects[obj].centre;
         let (ox, oy) = perceived.crop_origins[obj];
         let to_crop = |rx: f32, ry: f32| (centre.x + rx - ox as f32, centre.y + ry - oy as f32);
+        // Suction attaches only to letters: a bowl never holds.
+        let is_letter = perceived.objects[obj].kind == ObjectKind::Letter;
+        let holds = |rx: f32, ry: f32| -> bool {
+            if !is_letter {
+                return false;
+            }
+            match twin.as_ref() {
+                Some(t) => {
+                    let (wx, wy) = t.camera().to_world(centre.x + rx, centre.y + ry);
+                    t.probe(wx, wy).is_some_and(|p| {
+                        p.object == Some(obj) && p.fraction > t.settings().suction_threshold
+                    })
+                }
+                None => {
+                    let (u, v) = to_crop(rx, ry);
+                    suction.holds(crop, u, v)
+                }
+            }
+        };
         let grasp: Vec<bool> = (0..g * g)
             .map(|i| {
-                let (rx, ry) = (
+                holds(
                     (-1.0 + (i % g) as f32 * step) * RESIDUAL_PX,
                     (-1.0 + (i / g) as f32 * step) * RESIDUAL_PX,
-                );
-                let (u, v) = to_crop(rx, ry);
-                suction.holds(crop, u, v)
+                )
             })
             .collect();
         let (best_i, q_best) = q
@@ -430,10 +472,12 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
             [squash_px(ix, -1.0), squash_px(iy, -1.0)],
             [squash_px(ix, 1.0), squash_px(iy, 1.0)],
         ];
-        let (u, v) = to_crop(mode_px[0], mode_px[1]);
-        let mode_graspable = suction.holds(crop, u, v);
+        let mode_graspable = holds(mode_px[0], mode_px[1]);
         let best_graspable = grasp[best_i];
         let name = perceived.objects[obj].name.clone();
+        let label = perceived.objects[obj]
+            .label
+            .replace(|c: char| !c.is_ascii_alphanumeric(), "-");
         // SH names the letter to pick; LH's first pick may be any letter.
         let right_pick = decoded.primitive == Primitive::Pick
             && match goal.pick {
@@ -441,14 +485,15 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
                 None => perceived.objects[obj].kind == ObjectKind::Letter,
             };
         let span = (q_best - q_worst).max(1e-6);
-        let png = req.out.join(format!("episode{k}-{name}.png"));
+        let png = req.out.join(format!("episode{k}-{label}.png"));
         let caption = format!(
-            "episode {k}: {} {name}; mode ({:+.1}, {:+.1}) px {}; best Q ({:+.1}, {:+.1}) px {}; σ ({:.1}, {:.1}) px",
+            "episode {k}: {} {}; mode ({:+.1}, {:+.1}) px {}; best Q ({:+.1}, {:+.1}) px {}; σ ({:.1}, {:.1}) px",
             if decoded.primitive == Primitive::Pick {
                 "pick"
             } else {
                 "place on"
             },
+            perceived.objects[obj].label,
             mode_px[0],
             mode_px[1],
             if mode_graspable { "holds" } else { "misses" },
@@ -513,6 +558,12 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
         scenes: req.episodes,
         right_picks: scenes.iter().filter(|s| s.right_pick).count() as u32,
         per_letter: per_letter(&scenes),
+        grasp_source: if twin.is_some() {
+            "simulator"
+        } else {
+            "crop-estimate"
+        }
+        .into(),
         out: req.out.display().to_string(),
     })
 }
