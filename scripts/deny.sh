@@ -27,6 +27,11 @@ if ! command -v cargo-deny >/dev/null 2>&1; then
 fi
 
 for manifest in Cargo.toml plugins/Cargo.toml; do
+    # cargo-deny reads every crate of the lock file, those of other targets
+    # (Windows, macOS) too, which a Linux build never downloads; fetch them.
+    if ! cargo fetch --manifest-path "$manifest" --quiet; then
+        echo "deny: NOTICE: cargo fetch failed for $manifest; the offline checks below may fail for crates not yet downloaded." >&2
+    fi
     echo "== cargo deny check licenses bans sources ($manifest)"
     cargo deny --offline --manifest-path "$manifest" check licenses bans sources
 done
