@@ -19,6 +19,9 @@ use crate::eval_cmd::{parse_detector, parse_init, parse_task};
 /// critic's best residual marked, `qmap.jsonl` with one line per scene, and
 /// prints per letter how often the mode and the best point hold.
 #[derive(clap::Args, Debug)]
+#[command(after_help = "Examples:\n  \
+    explorllm qmap runs/sh-paper --episodes 12\n  \
+    explorllm qmap runs/lh-paper/checkpoints/step-000000055007 --task lh --episodes 50 --out qmap-55k")]
 pub struct QmapArgs {
     /// A run folder or checkpoint folder of a built-in SAC agent.
     pub checkpoint: PathBuf,
