@@ -3,15 +3,24 @@
 
 use explorllm::tfevents::EventWriter;
 
-#[test]
-fn tensorboard_reads_our_scalars() -> anyhow::Result<()> {
+/// True when python3 can import tensorboard (scripts/test.sh installs it);
+/// otherwise says that the check is skipped.
+fn tensorboard_available() -> bool {
     let probe = std::process::Command::new("python3")
         .args(["-c", "import tensorboard"])
         .output();
-    if !probe.map(|o| o.status.success()).unwrap_or(false) {
+    let ok = probe.map(|o| o.status.success()).unwrap_or(false);
+    if !ok {
         eprintln!(
             "skipped: python3 cannot import tensorboard (pip install tensorboard to run this check)"
         );
+    }
+    ok
+}
+
+#[test]
+fn tensorboard_reads_our_scalars() -> anyhow::Result<()> {
+    if !tensorboard_available() {
         return Ok(());
     }
     let t = tempfile::tempdir()?;
@@ -52,13 +61,7 @@ fn tensorboard_reads_our_scalars() -> anyhow::Result<()> {
 
 #[test]
 fn tensorboard_drops_what_a_resumed_session_logs_again() -> anyhow::Result<()> {
-    let probe = std::process::Command::new("python3")
-        .args(["-c", "import tensorboard"])
-        .output();
-    if !probe.map(|o| o.status.success()).unwrap_or(false) {
-        eprintln!(
-            "skipped: python3 cannot import tensorboard (pip install tensorboard to run this check)"
-        );
+    if !tensorboard_available() {
         return Ok(());
     }
     let t = tempfile::tempdir()?;
