@@ -136,21 +136,26 @@ struct Suction {
     tolerance_m: f32,
 }
 
+/// The run's tabletop settings (defaults for a Wasm simulator, whose
+/// settings are its own business).
+fn sim_settings(config: &ExperimentConfig) -> Result<explorllm_sim::SimSettings> {
+    let text = match &config.sim.plugin {
+        PluginSpec::Builtin(_) => config.sim.settings_text(&[]),
+        PluginSpec::Wasm(_) => String::new(),
+    };
+    explorllm_sim::SimSettings::from_toml(&text)
+        .map_err(|e| Error::Usage(format!("the run's [sim] settings: {e}")))
+}
+
 impl Suction {
-    fn of(config: &ExperimentConfig) -> Result<Suction> {
-        let text = match &config.sim.plugin {
-            PluginSpec::Builtin(_) => config.sim.settings_text(&[]),
-            PluginSpec::Wasm(_) => String::new(),
-        };
-        let s = explorllm_sim::SimSettings::from_toml(&text)
-            .map_err(|e| Error::Usage(format!("the run's [sim] settings: {e}")))?;
-        Ok(Suction {
+    fn of(s: &explorllm_sim::SimSettings) -> Suction {
+        Suction {
             pixel_m: explorllm_sim::config::Camera::of(s.preset).pixel,
             window_m: s.suction_window_m,
             grid: s.suction_grid,
             threshold: s.suction_threshold,
             tolerance_m: s.suction_tolerance_m,
-        })
+        }
     }
 
     /// Would the cup hold with its centre at crop point `(u, v)` (crop
@@ -360,20 +365,17 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
             )
         })?,
     };
-    let suction = Suction::of(&config)?;
+    let settings = sim_settings(&config)?;
+    let suction = Suction::of(&settings);
     let task = eval_task(&config, req.task, req.init);
     // With the built-in tabletop, a second copy of the simulator replays each
     // scene (reset is a function of the seed) and answers exactly where the
     // cup would hold; other simulators get the estimate from the crop.
     let mut twin = match &config.sim.plugin {
-        PluginSpec::Builtin(name) if name == "rapier-tabletop" => {
-            let s = explorllm_sim::SimSettings::from_toml(&config.sim.settings_text(&[]))
-                .map_err(|e| Error::Usage(format!("the run's [sim] settings: {e}")))?;
-            Some(
-                explorllm_sim::RapierTabletop::with_settings(s)
-                    .map_err(|e| Error::Usage(format!("the simulator for qmap: {e}")))?,
-            )
-        }
+        PluginSpec::Builtin(name) if name == "rapier-tabletop" => Some(
+            explorllm_sim::RapierTabletop::with_settings(settings)
+                .map_err(|e| Error::Usage(format!("the simulator for qmap: {e}")))?,
+        ),
         _ => None,
     };
     let mut env = build_env(&config, registry, task.clone(), &detector)?;
@@ -398,7 +400,7 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
         let decoded = explorllm_perception::decode_action(&mode, &perceived)
             .map_err(|e| Error::Usage(format!("the actor's action does not decode: {e}")))?;
         let obj = decoded.object as usize;
-        let mut actions = Vec::with_capacity(g * g);
+        let mut actions = Vec::with_capacity(g * g + 1);
         for gy in 0..g {
             for gx in 0..g {
                 let mut a = mode.clone();
@@ -407,16 +409,13 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
                 actions.push(a);
             }
         }
+        // The deterministic action rides along as the last row (rows are independent).
+        actions.push(mode.clone());
         let p = sac
             .probe(&perceived.agent, &actions)
             .map_err(|e| Error::plugin("sac.probe", e.into()))?;
-        let q: Vec<f32> = p.q1.iter().zip(&p.q2).map(|(a, b)| a.min(*b)).collect();
-        let q_mode = {
-            let pm = sac
-                .probe(&perceived.agent, std::slice::from_ref(&mode))
-                .map_err(|e| Error::plugin("sac.probe", e.into()))?;
-            pm.q1[0].min(pm.q2[0])
-        };
+        let mut q: Vec<f32> = p.q1.iter().zip(&p.q2).map(|(a, b)| a.min(*b)).collect();
+        let q_mode = q.pop().unwrap_or(f32::NAN);
         let crop = &perceived.crops[obj];
         let centre = perceived.objects[obj].centre;
         let (ox, oy) = perceived.crop_origins[obj];

@@ -22,7 +22,9 @@ use crate::config::{PolicyKind, SacConfig};
 use crate::error::RlError;
 use crate::heads::{Grads, concat_rows};
 use crate::kernels::KernelPath;
-use crate::network::{Actor, Critic, EncoderSpec, LOG_STD_MAX, LOG_STD_MIN, Mode};
+use crate::network::{
+    Actor, ActorTape, Critic, EncoderSpec, LOG_STD_MAX, LOG_STD_MIN, Mode, ObsBatch,
+};
 use crate::obs;
 use crate::params::{Init, ParamSet};
 use candle_core::Tensor;
@@ -354,6 +356,15 @@ impl Sac {
         }
     }
 
+    /// One stored-form observation as a batch of one, and the actor's head
+    /// on it in evaluation mode.
+    fn actor_head_eval(&mut self, rec: &ObsRecord) -> Result<(ObsBatch, ActorTape), RlError> {
+        let batch = obs::batch_from_rows(rec.crops.clone(), &rec.floats, 1, self.objects())?;
+        let f = self.actor.features(&batch, Mode::Eval)?.detach();
+        let head = self.actor.head(&f)?;
+        Ok((batch, head))
+    }
+
     /// Chooses an action for a stored-form observation.
     pub fn act_record(
         &mut self,
@@ -367,9 +378,7 @@ impl Sac {
                 .map(|_| self.rng_act.random_range(-1.0f32..=1.0))
                 .collect());
         }
-        let batch = obs::batch_from_rows(rec.crops.clone(), &rec.floats, 1, self.objects())?;
-        let f = self.actor.features(&batch, Mode::Eval)?.detach();
-        let head = self.actor.head(&f)?;
+        let (_, head) = self.actor_head_eval(rec)?;
         if deterministic {
             return Ok(head.mu.iter().map(|m| m.tanh()).collect());
         }
@@ -395,9 +404,7 @@ impl Sac {
             )));
         }
         let rec = self.record_of_agent(observation)?;
-        let batch = obs::batch_from_rows(rec.crops.clone(), &rec.floats, 1, self.objects())?;
-        let f = self.actor.features(&batch, Mode::Eval)?.detach();
-        let head = self.actor.head(&f)?;
+        let (batch, head) = self.actor_head_eval(&rec)?;
         let log_std = head
             .log_std_raw
             .iter()
