@@ -239,6 +239,11 @@ fn every_hostile_case_is_refused_or_contained_and_a_good_candidate_is_selected()
                     && c["errors"].as_str().unwrap().contains(needle);
                 ("compile error (not built)".to_string(), r, ok)
             }
+            "over-limit" => {
+                let r = c["detail"].as_str().unwrap().to_string();
+                let ok = expected_kind == "over-limit" && r.contains(needle);
+                ("stopped by a build limit (not built)".to_string(), r, ok)
+            }
             "built" => {
                 let wasm = PathBuf::from(row["component"].as_str().unwrap());
                 let probe = probe(&wasm, case.program);

@@ -117,7 +117,7 @@ fn note(c: &Candidate) -> String {
         BuildOutcome::CompileFailed { errors } => {
             errors.lines().next().unwrap_or("compile error").to_string()
         }
-        BuildOutcome::TimedOut { detail } => detail.clone(),
+        BuildOutcome::TimedOut { detail } | BuildOutcome::OverLimit { detail } => detail.clone(),
         BuildOutcome::NoCode { program } => format!("no code for {program:?}"),
     }
 }

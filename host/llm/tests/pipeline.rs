@@ -360,3 +360,83 @@ fn a_build_past_its_time_limit_is_killed_and_reported() {
     );
     assert!(start.elapsed() < std::time::Duration::from_secs(5));
 }
+
+/// Sources whose pick function reads a `static` of `bytes` non-zero bytes:
+/// constant evaluation builds it inside the compiler, and code generation
+/// writes it into the object file.
+#[cfg(target_os = "linux")]
+fn sources_with_static_of(bytes: u64) -> explorllm_llm::codegen::compile::Sources {
+    let stamp = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos();
+    let pick = format!(
+        "static BIG: [u8; {bytes}] = [7u8; {bytes}];\n\
+         pub fn pick_affordance(state: &State, target: &Object, crop: &Crop) -> Map {{\n    \
+         let i = std::hint::black_box(crop.width as usize) % BIG.len();\n    \
+         Map::filled(crop.width, crop.height, BIG[i] as f32)\n}}\n// {stamp}\n"
+    );
+    explorllm_llm::codegen::compile::Sources {
+        high_level: GOOD_HIGH.into(),
+        pick,
+        place: GOOD_PLACE.into(),
+    }
+}
+
+/// A build that would write a file larger than the limit is stopped, named
+/// as such, and leaves no truncated file (one that reached the limit) behind.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_build_writing_a_file_past_the_size_limit_is_stopped_and_reported() {
+    use explorllm_llm::codegen::compile::CompileError;
+    let limit: u64 = 48 << 20;
+    let mut cfg = BuildConfig::for_repo(&repo());
+    cfg.file_size_limit_bytes = Some(limit);
+    let target = cfg.target_dir.clone();
+    let builder = Builder::new(cfg).unwrap();
+    let err = builder
+        .build(&sources_with_static_of(128 << 20))
+        .unwrap_err();
+    match &err {
+        CompileError::OverLimit { limit, .. } => assert_eq!(*limit, "file size", "{err}"),
+        other => panic!("expected the file-size limit, got {other:?}"),
+    }
+    println!("{err}");
+    assert!(err.to_string().contains("huge static array"), "{err}");
+    let mut stack = vec![target];
+    while let Some(dir) = stack.pop() {
+        for e in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
+            let meta = e.metadata().unwrap();
+            if meta.is_dir() {
+                stack.push(e.path());
+            } else {
+                assert!(
+                    meta.len() < limit,
+                    "{} is {} bytes",
+                    e.path().display(),
+                    meta.len()
+                );
+            }
+        }
+    }
+}
+
+/// A build that would need more memory than the limit is stopped and named
+/// as such, instead of taking the machine's memory.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_build_needing_more_memory_than_the_limit_is_stopped_and_reported() {
+    use explorllm_llm::codegen::compile::CompileError;
+    let mut cfg = BuildConfig::for_repo(&repo());
+    // The largest static a 32-bit target allows is just under 2 GiB.
+    cfg.memory_limit_bytes = Some(3 << 29);
+    let builder = Builder::new(cfg).unwrap();
+    let err = builder
+        .build(&sources_with_static_of((1 << 31) - (1 << 20)))
+        .unwrap_err();
+    match &err {
+        CompileError::OverLimit { limit, .. } => assert_eq!(*limit, "memory", "{err}"),
+        other => panic!("expected the memory limit, got {other:?}"),
+    }
+    println!("{err}");
+}

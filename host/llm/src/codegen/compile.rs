@@ -4,8 +4,13 @@
 //! fresh temporary directory, the three generated files replace
 //! `generated/src/{high_level,pick,place}.rs`, and
 //! `cargo build --offline --target wasm32-wasip2 --release` runs there with
-//! a scrubbed environment, in its own process group, under a timeout. The
-//! build shares one target directory across candidates, so only the
+//! a scrubbed environment, in its own process group, under a timeout and
+//! (on Linux) under resource limits that every compiler process inherits
+//! (set by `ulimit` in a `/bin/sh` that then `exec`s cargo):
+//! address space and the size of any file written, so that generated code
+//! cannot make the compiler eat the machine's memory or disk (a `static` of
+//! a few GiB is evaluated at compile time and written into the object
+//! files). The build shares one target directory across candidates, so only the
 //! generated crate and the component recompile (warm builds take seconds),
 //! and finished components are cached by a hash of everything that goes
 //! into them.
@@ -60,7 +65,21 @@ pub struct BuildConfig {
     /// Wall-clock limit of one build. Default 300 s: a cold build of the
     /// template's dependencies takes about 40 s on 2 cores, a warm one about 1 s.
     pub timeout: Duration,
+    /// Address-space limit of cargo and each compiler process, bytes
+    /// (`ulimit -v`, Linux only; `None` = no limit). Default 4 GiB: a cold
+    /// build of the template's dependencies peaks at about 0.6 GiB resident
+    /// and 2 GiB of address space per process on 2 cores.
+    pub memory_limit_bytes: Option<u64>,
+    /// Largest file any build process may write, bytes (`ulimit -f`,
+    /// Linux only; `None` = no limit). Default 256 MiB: the largest file of
+    /// a cold template build (wasmparser's rlib) is about 25 MiB.
+    pub file_size_limit_bytes: Option<u64>,
 }
+
+/// Default of [`BuildConfig::memory_limit_bytes`].
+pub const DEFAULT_BUILD_MEMORY_LIMIT: u64 = 4 << 30;
+/// Default of [`BuildConfig::file_size_limit_bytes`].
+pub const DEFAULT_BUILD_FILE_SIZE_LIMIT: u64 = 256 << 20;
 
 impl BuildConfig {
     /// The defaults for a repository at `repo_root`: target and cache
@@ -75,6 +94,8 @@ impl BuildConfig {
             target_dir: base.join("policy-target"),
             cache_dir: base.join("policy-cache"),
             timeout: Duration::from_secs(300),
+            memory_limit_bytes: Some(DEFAULT_BUILD_MEMORY_LIMIT),
+            file_size_limit_bytes: Some(DEFAULT_BUILD_FILE_SIZE_LIMIT),
         }
     }
 }
@@ -112,6 +133,18 @@ pub enum CompileError {
     /// The build ran past its time limit and was killed.
     #[error("the build ran past its {0:?} limit and was killed")]
     Timeout(Duration),
+    /// A compiler process hit the build's memory or file-size limit (see
+    /// [`BuildConfig::memory_limit_bytes`]); the code asks the compiler for
+    /// more than a policy needs, e.g. a huge `static` array.
+    #[error(
+        "the build hit its {limit} limit: {detail}; the generated code asks the compiler for more than a policy needs (e.g. a huge static array)"
+    )]
+    OverLimit {
+        /// Which limit: `memory` or `file size`.
+        limit: &'static str,
+        /// The compiler's own words.
+        detail: String,
+    },
     /// The template, the toolchain or the file system failed us.
     #[error("cannot build policy components: {0}")]
     Setup(String),
@@ -301,7 +334,11 @@ impl Builder {
     }
 
     fn run_cargo(&self, dir: &Path, package: &str) -> Result<(), CompileError> {
-        let mut cmd = Command::new(cargo_program());
+        let mut cmd = limited_command(
+            cargo_program(),
+            self.cfg.memory_limit_bytes,
+            self.cfg.file_size_limit_bytes,
+        );
         cmd.current_dir(dir)
             .args([
                 "build",
@@ -371,6 +408,18 @@ impl Builder {
         if status.success() {
             return Ok(());
         }
+        if let Some(e) = over_limit(&stderr) {
+            if let (
+                CompileError::OverLimit {
+                    limit: "file size", ..
+                },
+                Some(cap),
+            ) = (&e, self.cfg.file_size_limit_bytes)
+            {
+                remove_truncated(&self.cfg.target_dir, cap);
+            }
+            return Err(e);
+        }
         let errors = normalise_errors(&stderr);
         if errors.is_empty() {
             return Err(CompileError::Setup(format!(
@@ -408,6 +457,103 @@ strip = "debuginfo"
 panic = "abort"
 codegen-units = 1
 "#;
+
+/// Recognises a compiler killed by one of the build's resource limits:
+/// an allocation refused under `RLIMIT_AS` (rustc prints `memory
+/// allocation of N bytes failed`, or LLVM `out of memory`, then aborts;
+/// constant evaluation reports `tried to allocate more memory than
+/// available to compiler`) or
+/// a write past `RLIMIT_FSIZE` (`SIGXFSZ`, or `File too large` when the
+/// signal is ignored).
+fn over_limit(stderr: &str) -> Option<CompileError> {
+    let line_with = |needle: &str| {
+        stderr
+            .lines()
+            .find(|l| l.contains(needle))
+            .map(|l| l.trim().to_string())
+    };
+    for needle in [
+        "memory allocation of",
+        "more memory than available to compiler",
+        "LLVM ERROR: out of memory",
+        "Cannot allocate memory",
+    ] {
+        if let Some(detail) = line_with(needle) {
+            return Some(CompileError::OverLimit {
+                limit: "memory",
+                detail,
+            });
+        }
+    }
+    // Cargo names the signal by number only: 25 is SIGXFSZ on Linux.
+    if stderr.contains("(signal: 25") || stderr.contains("SIGXFSZ") {
+        return Some(CompileError::OverLimit {
+            limit: "file size",
+            detail: "a compiler process was killed by SIGXFSZ for writing past it".into(),
+        });
+    }
+    for needle in ["File too large", "File size limit exceeded"] {
+        if let Some(detail) = line_with(needle) {
+            return Some(CompileError::OverLimit {
+                limit: "file size",
+                detail,
+            });
+        }
+    }
+    None
+}
+
+/// Removes what a compiler killed at the file-size limit leaves in the
+/// shared target directory: files that reached the limit (a write stops
+/// exactly there, and a legitimate output is smaller) and the temporary
+/// `rmeta*` directories they were written in, when left empty.
+fn remove_truncated(target_dir: &Path, cap: u64) {
+    let mut stack = vec![target_dir.to_path_buf()];
+    let mut dirs = Vec::new();
+    while let Some(dir) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&dir) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let Ok(meta) = e.metadata() else { continue };
+            if meta.is_dir() {
+                if e.file_name().to_string_lossy().starts_with("rmeta") {
+                    dirs.push(e.path());
+                }
+                stack.push(e.path());
+            } else if meta.len() >= cap {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+    for d in dirs {
+        // Only succeeds when empty.
+        let _ = std::fs::remove_dir(d);
+    }
+}
+
+/// A command that runs `program` under the build's resource limits. On
+/// Linux `/bin/sh` sets them with `ulimit` (`-v` in KiB, `-f` in 512-byte
+/// blocks, as POSIX `sh` counts) and `exec`s the program, so cargo keeps
+/// the shell's process id and process group and every compiler process it
+/// starts inherits the limits; no unsafe code is needed. Elsewhere, or
+/// without limits, the program runs directly.
+fn limited_command(program: PathBuf, memory: Option<u64>, file_size: Option<u64>) -> Command {
+    if !cfg!(target_os = "linux") || (memory.is_none() && file_size.is_none()) {
+        return Command::new(program);
+    }
+    let mut script = String::new();
+    if let Some(b) = memory {
+        script.push_str(&format!("ulimit -v {} && ", (b / 1024).max(1)));
+    }
+    if let Some(b) = file_size {
+        script.push_str(&format!("ulimit -f {} && ", (b / 512).max(1)));
+    }
+    script.push_str("exec \"$0\" \"$@\"");
+    let mut cmd = Command::new("/bin/sh");
+    cmd.arg("-c").arg(script).arg(program);
+    cmd
+}
 
 /// `cargo` from `$CARGO` (set when running under cargo) or the PATH.
 fn cargo_program() -> PathBuf {

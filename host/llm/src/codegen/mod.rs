@@ -76,6 +76,11 @@ pub enum BuildOutcome {
         /// What happened.
         detail: String,
     },
+    /// A compiler process hit the build's memory or file-size limit.
+    OverLimit {
+        /// Which limit and the compiler's words.
+        detail: String,
+    },
     /// An answer held no code.
     NoCode {
         /// Which program.
@@ -99,6 +104,7 @@ impl BuildOutcome {
             BuildOutcome::Rejected { .. } => "rejected",
             BuildOutcome::CompileFailed { .. } => "compile-error",
             BuildOutcome::TimedOut { .. } => "build-timeout",
+            BuildOutcome::OverLimit { .. } => "build-over-limit",
             BuildOutcome::NoCode { .. } => "no-code",
         }
     }
@@ -207,6 +213,15 @@ impl Generator<'_> {
                         convs,
                         builds,
                         BuildOutcome::TimedOut { detail },
+                    ));
+                }
+                Err(e @ CompileError::OverLimit { .. }) => {
+                    let detail = e.to_string();
+                    return Ok(finish(
+                        seed,
+                        convs,
+                        builds,
+                        BuildOutcome::OverLimit { detail },
                     ));
                 }
                 Err(e @ CompileError::Setup(_)) => return Err(GenerateError::Setup(e)),
