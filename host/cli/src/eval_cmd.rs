@@ -43,6 +43,12 @@ pub struct EvalArgs {
     /// mode, as the paper); separates a mean that misses from an unlearned task.
     #[arg(long)]
     pub stochastic: bool,
+    /// Keep the agent's primitive and object but take the residual with the
+    /// highest critic value, min(Q1, Q2), over an N x N grid of the residual
+    /// range (and the mode); built-in SAC only, e.g. 29. Not the paper's
+    /// protocol: tells whether the critic knows a grasp the actor's mean misses.
+    #[arg(long, value_name = "N")]
+    pub critic_grid: Option<u32>,
     /// Print the JSON line (always printed last; this flag drops the table).
     #[arg(long)]
     pub json: bool,
@@ -93,6 +99,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
         seed: args.seed,
         max_steps: args.max_steps,
         stochastic: args.stochastic,
+        critic_grid: args.critic_grid,
     };
     let source = if args.checkpoint.extension().is_some_and(|e| e == "toml") {
         EvalSource::Config(&args.checkpoint)

@@ -12,12 +12,16 @@ fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
-fn explorllm(args: &[&str]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_explorllm"))
+fn output(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_explorllm"))
         .args(args)
         .current_dir(repo())
         .output()
-        .expect("the explorllm binary runs");
+        .expect("the explorllm binary runs")
+}
+
+fn explorllm(args: &[&str]) -> String {
+    let out = output(args);
     let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
     assert!(
         out.status.success(),
@@ -26,6 +30,13 @@ fn explorllm(args: &[&str]) -> String {
         String::from_utf8_lossy(&out.stderr)
     );
     stdout
+}
+
+/// The error output of a command that must fail.
+fn explorllm_refused(args: &[&str]) -> String {
+    let out = output(args);
+    assert!(!out.status.success(), "explorllm {args:?} was accepted");
+    String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
 /// The last line of a command's output, parsed as the JSON it must be.
@@ -166,6 +177,39 @@ fn quick_example_generates_trains_and_evaluates() {
         .map(|l| l["scenes"].as_u64().unwrap())
         .sum();
     assert_eq!(in_letters, q["right_picks"].as_u64().unwrap());
+
+    // The residual chosen by the critic over the same grid, marked as such.
+    let by_critic = last_json(&explorllm(&[
+        "eval",
+        run_s,
+        "--episodes",
+        "2",
+        "--critic-grid",
+        "7",
+        "--json",
+    ]));
+    assert_eq!(by_critic["critic_grid"], 7);
+    assert!(
+        by_critic["method"]
+            .as_str()
+            .unwrap()
+            .contains("critic residual"),
+        "{by_critic}"
+    );
+    assert_eq!(by_critic["episodes"], 2);
+    assert!(agent["critic_grid"].is_null(), "{agent}");
+    let e = explorllm_refused(&["eval", run_s, "--critic-grid", "6", "--episodes", "1"]);
+    assert!(e.contains("odd"), "{e}");
+    let e = explorllm_refused(&[
+        "eval",
+        run_s,
+        "--critic-grid",
+        "7",
+        "--stochastic",
+        "--episodes",
+        "1",
+    ]);
+    assert!(e.contains("--stochastic"), "{e}");
 
     let cap = last_json(&explorllm(&[
         "eval",

@@ -155,6 +155,10 @@ pub struct EvalReport {
     /// The learner's actions were sampled, not its mode (`--stochastic`).
     #[serde(default)]
     pub stochastic: bool,
+    /// The residual came from the critic over this `N × N` grid, not from
+    /// the actor (`--critic-grid N`; not the paper's protocol).
+    #[serde(default)]
+    pub critic_grid: Option<u32>,
     /// Wall time of the evaluation, seconds.
     pub wall_s: f64,
 }
@@ -437,6 +441,7 @@ pub fn evaluate(
         train_seed: None,
         per_letter,
         stochastic: spec.stochastic && method != Method::Cap,
+        critic_grid: None,
         wall_s: t0.elapsed().as_secs_f64(),
     })
 }
@@ -474,6 +479,9 @@ pub struct EvalRequest {
     pub max_steps: Option<u32>,
     /// Sample the learner's actions instead of taking the mode.
     pub stochastic: bool,
+    /// Take the residual from the critic over an `N × N` grid instead of the
+    /// actor's mean (built-in SAC only; see [`crate::critic_select`]).
+    pub critic_grid: Option<u32>,
 }
 
 /// Where `eval` reads its agent and config from.
@@ -535,7 +543,17 @@ pub fn eval_request(
         steps_per_command: config.planner.steps_per_command,
         stochastic: req.stochastic,
     };
-    let mut learner = None;
+    let mut learner: Option<Box<dyn explorllm_api::Algorithm>> = None;
+    if let Some(g) = req.critic_grid {
+        if req.method == Method::Cap || req.stochastic {
+            return Err(Error::Usage(
+                "--critic-grid chooses the learner's residual deterministically: it goes with \
+                 the agent, socratic and inner-monologue modes, without --stochastic"
+                    .into(),
+            ));
+        }
+        crate::critic_select::check_grid(g).map_err(|e| Error::Usage(format!("--critic-{e}")))?;
+    }
     if req.method != Method::Cap {
         let c = loaded.as_ref().ok_or_else(|| {
             Error::Usage(format!(
@@ -543,11 +561,19 @@ pub fn eval_request(
                 req.method.as_str()
             ))
         })?;
-        let mut l = build_learner(&config, registry)?;
-        l.load_state(&c.learner).map_err(|e| {
-            Error::plugin(format!("learner.load_state from {}", c.dir.display()), e)
-        })?;
-        learner = Some(l);
+        learner = Some(match req.critic_grid {
+            Some(g) => {
+                let sac = crate::qmap::trained_sac(&config, c, "--critic-grid")?;
+                Box::new(crate::critic_select::CriticResidual::new(sac, g).map_err(Error::Usage)?)
+            }
+            None => {
+                let mut l = build_learner(&config, registry)?;
+                l.load_state(&c.learner).map_err(|e| {
+                    Error::plugin(format!("learner.load_state from {}", c.dir.display()), e)
+                })?;
+                l
+            }
+        });
     }
     let mut policy = if req.method == Method::Cap {
         Some(registry.policy(&config.policy.plugin, &config.policy.settings_text(&[]))?)
@@ -559,8 +585,15 @@ pub fn eval_request(
     } else {
         None
     };
+    let agent = match req.critic_grid {
+        Some(g) => format!(
+            "{} + critic residual ({g}²)",
+            method_name(config.train.epsilon)
+        ),
+        None => method_name(config.train.epsilon),
+    };
     let name = match req.method {
-        Method::Agent => method_name(config.train.epsilon),
+        Method::Agent => agent,
         Method::Cap => "CaP".to_string(),
         Method::Socratic => "Socratic Models + ExploRLLM".to_string(),
         Method::InnerMonologue => "Inner Monologue + ExploRLLM".to_string(),
@@ -585,5 +618,6 @@ pub fn eval_request(
         rep.epsilon = Some(config.train.epsilon);
         rep.train_seed = Some(config.train.seed);
     }
+    rep.critic_grid = req.critic_grid;
     Ok(rep)
 }

@@ -20,6 +20,7 @@ pub mod affordance;
 pub mod builtins;
 pub mod checkpoint;
 pub mod config;
+pub mod critic_select;
 pub mod env;
 pub mod error;
 pub mod eval;

@@ -327,21 +327,16 @@ fn draw(
     Ok(())
 }
 
-/// Probes the run or checkpoint at `source` (its learner must be the
-/// built-in SAC) and writes the PNGs and `qmap.jsonl` into `req.out`.
-pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<QmapReport> {
-    if req.grid < 3 || req.grid.is_multiple_of(2) {
-        return Err(Error::Usage(format!(
-            "--grid {} must be odd and at least 3 (the centre must be a grid point)",
-            req.grid
-        )));
-    }
-    let dir = checkpoint::resolve(source)?;
-    let c: checkpoint::Loaded<LoopState> = checkpoint::load(&dir)?;
-    let config = ExperimentConfig::parse(&c.config_toml, &dir.join(checkpoint::CONFIG_FILE))?;
+/// The built-in SAC of a checkpoint, as the concrete type (its critics are
+/// read, not only its actor); `what` names the command for the error.
+pub fn trained_sac(
+    config: &ExperimentConfig,
+    c: &checkpoint::Loaded<LoopState>,
+    what: &str,
+) -> Result<explorllm_rl::Sac> {
     if config.algorithm.plugin != PluginSpec::Builtin("sac".into()) {
         return Err(Error::Usage(format!(
-            "qmap reads the networks of the built-in SAC; this run's learner is `{}`",
+            "{what} reads the networks of the built-in SAC; this run's learner is `{}`",
             config.algorithm.plugin
         )));
     }
@@ -354,9 +349,20 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
             .settings_text(&[("seed", toml::Value::Integer(seed))])
     };
     let mut sac = crate::builtins::sac_from_settings(&settings)
-        .map_err(|e| Error::plugin("builtin:sac (qmap)", e))?;
+        .map_err(|e| Error::plugin(format!("builtin:sac ({what})"), e))?;
     explorllm_api::Algorithm::load_state(&mut sac, &c.learner)
-        .map_err(|e| Error::plugin(format!("sac.load_state from {}", dir.display()), e))?;
+        .map_err(|e| Error::plugin(format!("sac.load_state from {}", c.dir.display()), e))?;
+    Ok(sac)
+}
+
+/// Probes the run or checkpoint at `source` (its learner must be the
+/// built-in SAC) and writes the PNGs and `qmap.jsonl` into `req.out`.
+pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<QmapReport> {
+    crate::critic_select::check_grid(req.grid).map_err(|e| Error::Usage(format!("--{e}")))?;
+    let dir = checkpoint::resolve(source)?;
+    let c: checkpoint::Loaded<LoopState> = checkpoint::load(&dir)?;
+    let config = ExperimentConfig::parse(&c.config_toml, &dir.join(checkpoint::CONFIG_FILE))?;
+    let mut sac = trained_sac(&config, &c, "qmap")?;
     let detector: PluginSection = match req.detector {
         DetectorChoice::Gt => config.detector.clone(),
         DetectorChoice::Pixel => config.eval.detector.clone().ok_or_else(|| {
@@ -400,15 +406,7 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
         let decoded = explorllm_perception::decode_action(&mode, &perceived)
             .map_err(|e| Error::Usage(format!("the actor's action does not decode: {e}")))?;
         let obj = decoded.object as usize;
-        let mut actions = Vec::with_capacity(g * g + 1);
-        for gy in 0..g {
-            for gx in 0..g {
-                let mut a = mode.clone();
-                a[1 + NUM_OBJECTS] = -1.0 + gx as f32 * step;
-                a[2 + NUM_OBJECTS] = -1.0 + gy as f32 * step;
-                actions.push(a);
-            }
-        }
+        let mut actions = crate::critic_select::residual_grid(&mode, g);
         // The deterministic action rides along as the last row (rows are independent).
         actions.push(mode.clone());
         let p = sac

@@ -99,6 +99,7 @@ fn trains_evaluates_and_beats_plain_rl() -> anyhow::Result<()> {
         seed: 0,
         max_steps: None,
         stochastic: false,
+        critic_grid: None,
     };
     let rep = eval_request(EvalSource::Checkpoint(&t.path().join("eps02")), &reg, &req)?;
     assert_eq!(
