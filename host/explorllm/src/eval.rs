@@ -585,19 +585,16 @@ pub fn eval_request(
     } else {
         None
     };
-    let agent = match req.critic_grid {
-        Some(g) => format!(
-            "{} + critic residual ({g}²)",
-            method_name(config.train.epsilon)
-        ),
-        None => method_name(config.train.epsilon),
-    };
-    let name = match req.method {
-        Method::Agent => agent,
+    let mut name = match req.method {
+        Method::Agent => method_name(config.train.epsilon),
         Method::Cap => "CaP".to_string(),
         Method::Socratic => "Socratic Models + ExploRLLM".to_string(),
         Method::InnerMonologue => "Inner Monologue + ExploRLLM".to_string(),
     };
+    // Every mode that acts through the learner says where its residual came from.
+    if let Some(g) = req.critic_grid {
+        name.push_str(&format!(" + critic residual ({g}²)"));
+    }
     let mut rep = evaluate(
         req.method,
         &mut env,

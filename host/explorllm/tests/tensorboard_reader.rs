@@ -18,6 +18,25 @@ fn tensorboard_available() -> bool {
     ok
 }
 
+/// Loads the event files under `dir` into TensorBoard's `EventAccumulator`
+/// as `a`, runs the Python `body` after it and returns what it printed.
+fn read_with_tensorboard(dir: &std::path::Path, body: &str) -> anyhow::Result<String> {
+    let script = format!(
+        "from tensorboard.backend.event_processing.event_accumulator import EventAccumulator\n\
+         a = EventAccumulator({:?}); a.Reload()\n{body}",
+        dir.display().to_string()
+    );
+    let out = std::process::Command::new("python3")
+        .args(["-c", &script])
+        .output()?;
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    Ok(String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
 #[test]
 fn tensorboard_reads_our_scalars() -> anyhow::Result<()> {
     if !tensorboard_available() {
@@ -35,22 +54,11 @@ fn tensorboard_reads_our_scalars() -> anyhow::Result<()> {
         )?;
     }
     w.flush()?;
-    let script = format!(
-        "from tensorboard.backend.event_processing.event_accumulator import EventAccumulator\n\
-         a = EventAccumulator({:?}); a.Reload()\n\
-         s = a.Scalars('train/recent_return')\n\
+    let text = read_with_tensorboard(
+        t.path(),
+        "s = a.Scalars('train/recent_return')\n\
          print(sorted(a.Tags()['scalars']), [(e.step, e.value) for e in s])\n",
-        t.path().display().to_string()
-    );
-    let out = std::process::Command::new("python3")
-        .args(["-c", &script])
-        .output()?;
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    )?;
     assert!(
         text.contains("['eval/success_rate', 'train/recent_return']"),
         "{text}"
@@ -82,21 +90,10 @@ fn tensorboard_drops_what_a_resumed_session_logs_again() -> anyhow::Result<()> {
         w.scalars(step, &[("train/recent_return", -(step as f32))])?;
     }
     w.flush()?;
-    let script = format!(
-        "from tensorboard.backend.event_processing.event_accumulator import EventAccumulator\n\
-         a = EventAccumulator({:?}); a.Reload()\n\
-         print([(e.step, e.value) for e in a.Scalars('train/recent_return')])\n",
-        t.path().display().to_string()
-    );
-    let out = std::process::Command::new("python3")
-        .args(["-c", &script])
-        .output()?;
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let text = read_with_tensorboard(
+        t.path(),
+        "print([(e.step, e.value) for e in a.Scalars('train/recent_return')])\n",
+    )?;
     assert!(
         text.contains("[(10, 1.0), (20, 2.0), (40, -40.0), (50, -50.0)]"),
         "{text}"

@@ -466,41 +466,26 @@ codegen-units = 1
 /// a write past `RLIMIT_FSIZE` (`SIGXFSZ`, or `File too large` when the
 /// signal is ignored).
 fn over_limit(stderr: &str) -> Option<CompileError> {
-    let line_with = |needle: &str| {
-        stderr
-            .lines()
-            .find(|l| l.contains(needle))
-            .map(|l| l.trim().to_string())
-    };
-    for needle in [
-        "memory allocation of",
-        "more memory than available to compiler",
-        "LLVM ERROR: out of memory",
-        "Cannot allocate memory",
-    ] {
-        if let Some(detail) = line_with(needle) {
-            return Some(CompileError::OverLimit {
-                limit: "memory",
-                detail,
-            });
-        }
-    }
-    // Cargo names the signal by number only: 25 is SIGXFSZ on Linux.
-    if stderr.contains("(signal: 25") || stderr.contains("SIGXFSZ") {
-        return Some(CompileError::OverLimit {
-            limit: "file size",
-            detail: "a compiler process was killed by SIGXFSZ for writing past it".into(),
-        });
-    }
-    for needle in ["File too large", "File size limit exceeded"] {
-        if let Some(detail) = line_with(needle) {
-            return Some(CompileError::OverLimit {
-                limit: "file size",
-                detail,
-            });
-        }
-    }
-    None
+    // (what the output says, which limit, what to report instead of the
+    // line: a signal line carries the whole rustc command line).
+    const KILLED: Option<&str> =
+        Some("a compiler process was killed by SIGXFSZ for writing past it");
+    const SIGNS: [(&str, &str, Option<&str>); 8] = [
+        ("memory allocation of", "memory", None),
+        ("more memory than available to compiler", "memory", None),
+        ("LLVM ERROR: out of memory", "memory", None),
+        ("Cannot allocate memory", "memory", None),
+        // Cargo names the signal by number only: 25 is SIGXFSZ on Linux.
+        ("(signal: 25", "file size", KILLED),
+        ("SIGXFSZ", "file size", KILLED),
+        ("File too large", "file size", None),
+        ("File size limit exceeded", "file size", None),
+    ];
+    SIGNS.iter().find_map(|&(needle, limit, fixed)| {
+        let line = stderr.lines().find(|l| l.contains(needle))?;
+        let detail = fixed.unwrap_or(line.trim()).to_string();
+        Some(CompileError::OverLimit { limit, detail })
+    })
 }
 
 /// Removes what a compiler killed at the file-size limit leaves in the
