@@ -9,6 +9,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use serde::Deserialize;
+use std::collections::HashMap;
 
 use crate::error::PerceptionError;
 
@@ -25,6 +26,16 @@ pub struct GroundTruthSettings {
     pub sigma_px: f32,
     /// `seed`: seed of the noise stream (default 0).
     pub seed: u64,
+    /// `clip_px`: offsets longer than this are scaled back to this length
+    /// (default 0 = no clip). The authors' research code draws σ = 2.5 px and
+    /// rescales offsets longer than 5 px to 4.8 px when a scene is reset.
+    pub clip_px: f32,
+    /// `hold_until_moved_px`: keep an object's offset until its true centre
+    /// has moved more than this many pixels from where the offset was drawn
+    /// (default 0 = a new offset at every detection). The research code
+    /// draws an object's noise at reset and again only after the object has
+    /// moved more than 5 px, so a missed pick sees the same offset again.
+    pub hold_until_moved_px: f32,
 }
 
 impl Default for GroundTruthSettings {
@@ -32,6 +43,8 @@ impl Default for GroundTruthSettings {
         GroundTruthSettings {
             sigma_px: DEFAULT_SIGMA_PX,
             seed: 0,
+            clip_px: 0.0,
+            hold_until_moved_px: 0.0,
         }
     }
 }
@@ -45,12 +58,18 @@ impl Default for GroundTruthSettings {
 pub struct GroundTruthDetector {
     settings: GroundTruthSettings,
     rng: ChaCha8Rng,
+    /// Held offsets per label: the true centre when drawn and the offset.
+    held: HashMap<String, (Point, f32, f32)>,
 }
 
 impl GroundTruthDetector {
     /// A detector with noise `sigma_px` and noise seed `seed`.
     pub fn new(sigma_px: f32, seed: u64) -> Result<Self, PerceptionError> {
-        Self::with_settings(GroundTruthSettings { sigma_px, seed })
+        Self::with_settings(GroundTruthSettings {
+            sigma_px,
+            seed,
+            ..GroundTruthSettings::default()
+        })
     }
 
     fn with_settings(settings: GroundTruthSettings) -> Result<Self, PerceptionError> {
@@ -60,9 +79,20 @@ impl GroundTruthDetector {
                 settings.sigma_px
             )));
         }
+        for (key, v) in [
+            ("clip_px", settings.clip_px),
+            ("hold_until_moved_px", settings.hold_until_moved_px),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(PerceptionError::BadSetting(format!(
+                    "{key} must be a finite number >= 0 (0 turns it off), got {v}"
+                )));
+            }
+        }
         Ok(GroundTruthDetector {
             rng: ChaCha8Rng::seed_from_u64(settings.seed),
             settings,
+            held: HashMap::new(),
         })
     }
 
@@ -84,8 +114,8 @@ impl Detector for GroundTruthDetector {
             name: "ground-truth".into(),
             version: env!("CARGO_PKG_VERSION").into(),
             description: format!(
-                "simulator centres plus Gaussian noise (sigma {} px), for training",
-                self.settings.sigma_px
+                "simulator centres plus Gaussian noise (sigma {} px, clip {} px, held until moved {} px; 0 = off), for training",
+                self.settings.sigma_px, self.settings.clip_px, self.settings.hold_until_moved_px
             ),
         }
     }
@@ -112,9 +142,27 @@ impl Detector for GroundTruthDetector {
         let mut out = Vec::new();
         // Draw noise for every object, wanted or not, so the noise of one
         // object does not depend on which others are asked for.
+        let (clip, hold) = (self.settings.clip_px, self.settings.hold_until_moved_px);
         for o in &observation.objects {
-            let dx = normal.sample(&mut self.rng);
-            let dy = normal.sample(&mut self.rng);
+            let kept = self.held.get(&o.label).and_then(|&(at, dx, dy)| {
+                let moved = (o.centre.x - at.x).hypot(o.centre.y - at.y);
+                (hold > 0.0 && moved <= hold).then_some((dx, dy))
+            });
+            let (dx, dy) = match kept {
+                Some(d) => d,
+                None => {
+                    let (mut dx, mut dy) =
+                        (normal.sample(&mut self.rng), normal.sample(&mut self.rng));
+                    let len = dx.hypot(dy);
+                    if clip > 0.0 && len > clip {
+                        (dx, dy) = (dx * clip / len, dy * clip / len);
+                    }
+                    if hold > 0.0 {
+                        self.held.insert(o.label.clone(), (o.centre, dx, dy));
+                    }
+                    (dx, dy)
+                }
+            };
             if !labels.iter().any(|l| l == &o.label) {
                 continue;
             }
@@ -223,5 +271,52 @@ mod tests {
         }
         assert!(d.configure("sigma = 3").is_err());
         assert!(d.configure("sigma_px = -1").is_err());
+    }
+
+    #[test]
+    fn clipped_offsets_never_exceed_the_clip() {
+        let obs = scene();
+        let mut d = GroundTruthDetector::default();
+        d.configure("sigma_px = 2.5\nclip_px = 5.0\nseed = 4")
+            .unwrap();
+        let (mut longest, mut clipped) = (0.0f32, 0);
+        for _ in 0..2000 {
+            let det = d.detect(&obs, &["b".to_string()]).unwrap();
+            let len = (det[0].centre.x - 120.0).hypot(det[0].centre.y - 100.0);
+            longest = longest.max(len);
+            clipped += usize::from(len > 4.999);
+        }
+        assert!(longest <= 5.0 + 1e-4, "longest offset {longest}");
+        // P(|offset| > 2σ) = e^-2 ≈ 13.5 % of 2000 draws are clipped.
+        assert!((150..400).contains(&clipped), "{clipped} clipped");
+        assert!(d.configure("clip_px = -1").is_err());
+        assert!(d.configure("hold_until_moved_px = nan").is_err());
+    }
+
+    #[test]
+    fn held_offsets_change_only_when_the_object_moves() {
+        let mut obs = scene();
+        let labels: Vec<String> = vec!["a".into(), "b".into()];
+        let mut d = GroundTruthDetector::default();
+        d.configure("sigma_px = 3.0\nhold_until_moved_px = 5.0\nseed = 2")
+            .unwrap();
+        let first = d.detect(&obs, &labels).unwrap();
+        assert_eq!(d.detect(&obs, &labels).unwrap(), first);
+        // A move within the threshold keeps the offset: the centre follows.
+        obs.objects[1].centre.x += 4.0;
+        let near = d.detect(&obs, &labels).unwrap();
+        assert_eq!(near[0], first[0]);
+        assert!((near[1].centre.x - first[1].centre.x - 4.0).abs() < 1e-3);
+        // A longer move (from where the offset was drawn) draws a new one.
+        obs.objects[1].centre.x += 2.0;
+        let far = d.detect(&obs, &labels).unwrap();
+        assert_eq!(far[0], first[0]);
+        let off = |det: &Detection, x: f32| (det.centre.x - x, det.centre.y - 100.0);
+        assert_ne!(off(&far[1], 126.0), off(&first[1], 120.0));
+        // Without holding every call draws afresh.
+        let mut fresh = GroundTruthDetector::default();
+        fresh.configure("sigma_px = 3.0\nseed = 2").unwrap();
+        let a = fresh.detect(&obs, &labels).unwrap();
+        assert_ne!(fresh.detect(&obs, &labels).unwrap(), a);
     }
 }
