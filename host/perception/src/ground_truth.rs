@@ -319,4 +319,22 @@ mod tests {
         let a = fresh.detect(&obs, &labels).unwrap();
         assert_ne!(fresh.detect(&obs, &labels).unwrap(), a);
     }
+
+    /// The research-noise example config's detector table is accepted and
+    /// means what its comments say.
+    #[test]
+    fn the_research_noise_example_configures() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../examples/sh-paper-research.toml"
+        );
+        let text = std::fs::read_to_string(path).unwrap();
+        let doc: toml::Table = toml::from_str(&text).unwrap();
+        let settings = doc["detector"]["settings"].as_table().unwrap();
+        let mut d = GroundTruthDetector::default();
+        d.configure(&toml::to_string(settings).unwrap()).unwrap();
+        assert_eq!(d.settings.sigma_px, 2.5);
+        assert_eq!(d.settings.clip_px, 5.0);
+        assert_eq!(d.settings.hold_until_moved_px, 5.0);
+    }
 }
