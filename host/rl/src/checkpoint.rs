@@ -221,9 +221,17 @@ pub fn to_bytes(sac: &Sac) -> Result<Vec<u8>, RlError> {
     Ok(out)
 }
 
-/// Restores a state written by [`to_bytes`] into `sac`, which must have been
-/// built with the same configuration. On error `sac` is unchanged.
-pub fn load_bytes(sac: &mut Sac, bytes: &[u8]) -> Result<(), RlError> {
+/// Builds a learner from a state written by [`to_bytes`] (an
+/// `Algorithm::save_state`, e.g. a run checkpoint's `learner.bin`), using the
+/// configuration and seed the state records.
+pub fn from_bytes(bytes: &[u8]) -> Result<Sac, RlError> {
+    let manifest = manifest_of(bytes)?;
+    let mut sac = Sac::new(manifest.config.clone(), manifest.seed)?;
+    load_bytes(&mut sac, bytes)?;
+    Ok(sac)
+}
+
+fn manifest_of(bytes: &[u8]) -> Result<Manifest, RlError> {
     if bytes.len() < 16 || &bytes[..8] != MAGIC {
         return Err(RlError::Checkpoint(
             "not an explorllm SAC state (bad magic bytes): pass bytes written by save_state".into(),
@@ -236,8 +244,15 @@ pub fn load_bytes(sac: &mut Sac, bytes: &[u8]) -> Result<(), RlError> {
             bytes.len() - 16
         )));
     }
-    let manifest: Manifest = serde_json::from_slice(&bytes[16..16 + len])
-        .map_err(|e| RlError::Checkpoint(format!("manifest is not valid: {e}")))?;
+    serde_json::from_slice(&bytes[16..16 + len])
+        .map_err(|e| RlError::Checkpoint(format!("manifest is not valid: {e}")))
+}
+
+/// Restores a state written by [`to_bytes`] into `sac`, which must have been
+/// built with the same configuration. On error `sac` is unchanged.
+pub fn load_bytes(sac: &mut Sac, bytes: &[u8]) -> Result<(), RlError> {
+    let manifest = manifest_of(bytes)?;
+    let len = u64::from_le_bytes(bytes[8..16].try_into().expect("8 bytes")) as usize;
     apply(sac, &manifest, &bytes[16 + len..])
 }
 

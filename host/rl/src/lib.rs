@@ -38,4 +38,4 @@ pub mod tasks;
 
 pub use config::{PolicyKind, SacConfig};
 pub use error::RlError;
-pub use sac::{Probe, Sac};
+pub use sac::{Probe, Sac, TdBreakdown};

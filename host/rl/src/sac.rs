@@ -64,6 +64,35 @@ pub struct Sac {
     path: KernelPath,
 }
 
+/// The parts of the soft Bellman error of a sampled batch
+/// ([`Sac::td_breakdown`]); every vector has one value per row unless said.
+#[derive(Debug, Clone)]
+pub struct TdBreakdown {
+    /// The entropy coefficient α.
+    pub alpha: f32,
+    /// First critic's `Q(s, a)`.
+    pub q1: Vec<f32>,
+    /// Second critic's `Q(s, a)`.
+    pub q2: Vec<f32>,
+    /// `min Q̄(s', a')` of the target critics, `a' ~ π(·|s')`.
+    pub next_q: Vec<f32>,
+    /// `next_q` with the target critics' batch-norm layers on the batch's
+    /// statistics instead of their running ones.
+    pub next_q_batch_stats: Vec<f32>,
+    /// `min Q(s', a')` of the online critics with running statistics.
+    pub next_q_online_running: Vec<f32>,
+    /// `min Q(s', a')` of the online critics with the batch's statistics.
+    pub next_q_online_batch: Vec<f32>,
+    /// `log π(a'|s')`.
+    pub next_log_prob: Vec<f32>,
+    /// The actor's pre-tanh mean at `s'`, `rows × action_dim`.
+    pub next_mu: Vec<f32>,
+    /// The target `y = r + γ(1 − d)(min Q̄(s', a') − α log π(a'|s'))`.
+    pub target: Vec<f32>,
+    /// The transitions themselves.
+    pub sample: Sample,
+}
+
 /// Squashed sample: action `tanh(u)` and `log π(a|s)` with the tanh correction.
 #[derive(Debug, Clone)]
 pub struct Squashed {
@@ -728,7 +757,88 @@ impl Sac {
                 "q_mean".into(),
                 q1.iter().map(|&v| f64::from(v)).sum::<f64>() / n as f64,
             ),
+            // The largest |Q| of the batch: a critic that diverges in one
+            // region of the state space shows here long before q_mean moves
+            // (`examples/td_diag.rs` takes such a batch apart).
+            (
+                "q_abs_max".into(),
+                q1.iter()
+                    .chain(&q2)
+                    .fold(0.0f64, |m, &v| m.max(f64::from(v.abs()))),
+            ),
         ])
+    }
+
+    /// The soft Bellman error of `n` transitions sampled with `rng`, taken
+    /// apart: what a critic update would see, computed without changing the
+    /// learner (its parameters, running statistics and generators stay as
+    /// they are; batch-norm layers use the batch's statistics as in training).
+    /// For finding which transitions drive a large critic loss.
+    pub fn td_breakdown(&self, n: usize, rng: &mut ChaCha8Rng) -> Result<TdBreakdown, RlError> {
+        let a = self.cfg.action_dim;
+        let sample = self.buffer.sample(n, rng)?;
+        let objects = self.objects();
+        let obs = obs::batch_from_rows(sample.obs_crops.clone(), &sample.obs_floats, n, objects)?;
+        let next =
+            obs::batch_from_rows(sample.next_crops.clone(), &sample.next_floats, n, objects)?;
+        let (f_next, _) = self.actor.features_stats(&next, Mode::TrainNoGrad)?;
+        let h_next = self.actor.head(&f_next.detach())?;
+        let (f_target, _) = self.critic_target.features_stats(&next, Mode::Eval)?;
+        let f_target = f_target.detach().flatten_all()?.to_vec1::<f32>()?;
+        let (f_critic, _) = self.critic.features_stats(&obs, Mode::TrainNoGrad)?;
+        let fc = f_critic.detach().flatten_all()?.to_vec1::<f32>()?;
+        let [(q1, _), (q2, _)] = self
+            .critic
+            .q_values(&concat_rows(&fc, &sample.actions, n)?)?;
+        let eps: Vec<f32> = (0..n * a).map(|_| rng.sample(StandardNormal)).collect();
+        let (a_next, lp_next) = squash_rows(&h_next.mu, &h_next.log_std_raw, &eps, a);
+        let [(tq1, _), (tq2, _)] = self
+            .critic_target
+            .q_values(&concat_rows(&f_target, &a_next, n)?)?;
+        // The same target critics with the batch's statistics instead of the
+        // running ones, and the online critics on s' both ways: a gap between
+        // them shows the running statistics misrepresenting a batch.
+        let min_q = |feat: &[f32]| -> Result<Vec<f32>, RlError> {
+            let x = concat_rows(feat, &a_next, n)?;
+            let (q1, q2) = match self.critic_target.q_values(&x)? {
+                [(q1, _), (q2, _)] => (q1, q2),
+            };
+            Ok(q1.iter().zip(&q2).map(|(x, y)| x.min(*y)).collect())
+        };
+        let (f_tb, _) = self
+            .critic_target
+            .features_stats(&next, Mode::TrainNoGrad)?;
+        let next_q_batch_stats = min_q(&f_tb.detach().flatten_all()?.to_vec1::<f32>()?)?;
+        let online = |mode: Mode| -> Result<Vec<f32>, RlError> {
+            let (f, _) = self.critic.features_stats(&next, mode)?;
+            let x = concat_rows(&f.detach().flatten_all()?.to_vec1::<f32>()?, &a_next, n)?;
+            let [(q1, _), (q2, _)] = self.critic.q_values(&x)?;
+            Ok(q1.iter().zip(&q2).map(|(x, y)| x.min(*y)).collect())
+        };
+        let next_q_online_running = online(Mode::Eval)?;
+        let next_q_online_batch = online(Mode::TrainNoGrad)?;
+        let alpha = self.log_ent_coef.exp() as f32;
+        let gamma = self.cfg.gamma as f32;
+        let next_q: Vec<f32> = tq1.iter().zip(&tq2).map(|(x, y)| x.min(*y)).collect();
+        let target = (0..n)
+            .map(|r| {
+                sample.rewards[r]
+                    + (1.0 - sample.dones[r]) * gamma * (next_q[r] - alpha * lp_next[r])
+            })
+            .collect();
+        Ok(TdBreakdown {
+            alpha,
+            q1,
+            q2,
+            next_q,
+            next_q_batch_stats,
+            next_q_online_running,
+            next_q_online_batch,
+            next_log_prob: lp_next,
+            next_mu: h_next.mu.clone(),
+            target,
+            sample,
+        })
     }
 
     /// SB3's `polyak_update` of the target critic, and its copy of the

@@ -424,3 +424,47 @@ fn probe_reads_the_mode_and_the_critic_without_changing_the_learner() -> Result<
     assert!(e.contains('3') && e.contains('9'), "{e}");
     Ok(())
 }
+
+#[test]
+fn td_breakdown_takes_the_bellman_error_apart_without_changing_the_learner() -> Result<()> {
+    let mut sac = Sac::new(attention_cfg(), 31)?;
+    fill_attention(&mut sac, 30, 6)?;
+    sac.train(3)?;
+    let state = sac.save_state()?;
+    // A learner rebuilt from the state alone (configuration and seed read
+    // from it) is the same learner.
+    let mut copy = checkpoint::from_bytes(&state)?;
+    assert_eq!(copy.save_state()?, state);
+
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let b = sac.td_breakdown(16, &mut rng)?;
+    let gamma = sac.config().gamma as f32;
+    assert_eq!(b.q1.len(), 16);
+    assert_eq!(b.next_mu.len(), 16 * ACTION_DIM);
+    assert!(b.alpha > 0.0);
+    let mut terminal = 0;
+    for r in 0..16 {
+        let (rew, d) = (b.sample.rewards[r], b.sample.dones[r]);
+        let want = rew + (1.0 - d) * gamma * (b.next_q[r] - b.alpha * b.next_log_prob[r]);
+        assert!(
+            (b.target[r] - want).abs() < 1e-5,
+            "row {r}: {} vs {want}",
+            b.target[r]
+        );
+        if d > 0.5 {
+            terminal += 1;
+            assert_eq!(b.target[r], rew, "a terminal row bootstraps");
+        }
+        assert!(b.next_q_batch_stats[r].is_finite() && b.next_q_online_running[r].is_finite());
+    }
+    assert!(
+        terminal > 0,
+        "the sample should hold a terminal row (one in five is)"
+    );
+    // The same generator state gives the same breakdown, and nothing in the
+    // learner moved.
+    let again = sac.td_breakdown(16, &mut ChaCha8Rng::seed_from_u64(4))?;
+    assert_eq!(again.target, b.target);
+    assert_eq!(sac.save_state()?, state);
+    Ok(())
+}
