@@ -69,6 +69,12 @@ pub struct LoopState {
     pub metric_sums: BTreeMap<String, (f64, u64)>,
     /// Steps since the last log row, and how many were exploration steps.
     pub window_steps: (u64, u64),
+    /// Steps since the last log row whose next observation was the
+    /// observation bit for bit (nothing the agent sees changed: a missed
+    /// pick, a place with nothing in hand). Absent in checkpoints written
+    /// before it was counted.
+    #[serde(default)]
+    pub window_unchanged: u64,
     /// Wall time spent in earlier sessions of this run, seconds.
     pub wall_s: f64,
     /// Success rate of the latest periodic evaluation.
@@ -294,6 +300,7 @@ pub fn train(
             next_log: config.train.log_every,
             metric_sums: BTreeMap::new(),
             window_steps: (0, 0),
+            window_unchanged: 0,
             wall_s: 0.0,
             last_eval_success: None,
         },
@@ -418,12 +425,14 @@ pub fn train(
             }
             let s = env.step(&action)?;
             let r = &s.result;
+            let next_observation = env.perceived().agent.clone();
+            state.window_unchanged += u64::from(next_observation == observation);
             learner
                 .observe(&Transition {
                     observation,
                     action,
                     reward: r.reward,
-                    next_observation: env.perceived().agent.clone(),
+                    next_observation,
                     terminated: r.terminated,
                     truncated: r.truncated,
                 })
@@ -473,6 +482,10 @@ pub fn train(
                         "train/explore_fraction".into(),
                         state.window_steps.1 as f64 / state.window_steps.0.max(1) as f64,
                     ),
+                    (
+                        "train/unchanged_fraction".into(),
+                        state.window_unchanged as f64 / state.window_steps.0.max(1) as f64,
+                    ),
                     ("train/episodes".into(), state.episode as f64),
                     (
                         "train/policy_faults".into(),
@@ -492,6 +505,7 @@ pub fn train(
                     rows.push((format!("learner/{k}"), sum / n.max(1) as f64));
                 }
                 state.window_steps = (0, 0);
+                state.window_unchanged = 0;
                 for (k, v) in &rows {
                     metrics_csv.row(&[state.step.to_string(), k.clone(), format!("{v}")])?;
                 }

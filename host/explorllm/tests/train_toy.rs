@@ -8,7 +8,11 @@ use explorllm::train::{Quiet, TrainOptions, train};
 use explorllm::{ExperimentConfig, Registry};
 
 fn config(epsilon: f64, total: u64, seed: u64) -> ExperimentConfig {
-    let text = format!(
+    ExperimentConfig::parse(&config_text(epsilon, total, seed), Path::new("<test>")).unwrap()
+}
+
+fn config_text(epsilon: f64, total: u64, seed: u64) -> String {
+    format!(
         r#"
 name = "toy-test"
 [task]
@@ -44,8 +48,7 @@ plugin = "builtin:toy-tabular"
 explore = 0.1
 residual_sigma = 0.25
 "#
-    );
-    ExperimentConfig::parse(&text, Path::new("<test>")).unwrap()
+    )
 }
 
 #[test]
@@ -284,4 +287,51 @@ fn configs_are_refused_with_the_field_named() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("train.warmup_steps"), "{e}");
+}
+
+/// `train/unchanged_fraction` of every metrics row of a run.
+fn unchanged_fractions(run: &Path) -> Vec<f64> {
+    std::fs::read_to_string(run.join("metrics.csv"))
+        .unwrap()
+        .lines()
+        .filter_map(|l| {
+            let mut f = l.split(',');
+            let (_, name, v) = (f.next()?, f.next()?, f.next()?);
+            (name == "train/unchanged_fraction").then(|| v.parse().unwrap())
+        })
+        .collect()
+}
+
+#[test]
+fn steps_that_change_nothing_the_agent_sees_are_counted() -> anyhow::Result<()> {
+    let t = tempfile::tempdir()?;
+    let reg = Registry::with_builtins();
+    // Without detection noise a place with nothing in hand or a missed pick
+    // leaves the observation exactly as it was; with noise every step differs.
+    let text = config_text(0.0, 600, 3).replace("noise_px = 2.0", "noise_px = 0.0");
+    let exact = ExperimentConfig::parse(&text, Path::new("<test>"))?;
+    train(
+        &exact,
+        &reg,
+        &t.path().join("exact"),
+        &TrainOptions::default(),
+        &mut Quiet,
+    )?;
+    train(
+        &config(0.0, 600, 3),
+        &reg,
+        &t.path().join("noisy"),
+        &TrainOptions::default(),
+        &mut Quiet,
+    )?;
+    let exact = unchanged_fractions(&t.path().join("exact"));
+    let noisy = unchanged_fractions(&t.path().join("noisy"));
+    assert_eq!(exact.len(), 6, "one row per 100 steps: {exact:?}");
+    assert!(exact.iter().all(|f| (0.0..=1.0).contains(f)));
+    assert!(
+        exact.iter().sum::<f64>() > 0.5,
+        "no-op steps not counted: {exact:?}"
+    );
+    assert!(noisy.iter().all(|&f| f == 0.0), "{noisy:?}");
+    Ok(())
 }
