@@ -35,6 +35,12 @@ pub struct GroundTruthSettings {
     /// (default 0 = a new offset at every detection). The research code
     /// draws an object's noise at reset and again only after the object has
     /// moved more than 5 px, so a missed pick sees the same offset again.
+    /// Beware: in the built-in simulator a missed pick or an empty place
+    /// moves nothing, so with a hold the next observation equals the last
+    /// one bit for bit (two thirds of the SH replay transitions), and SAC's
+    /// critic diverged in two of three seeds that way
+    /// (`docs/results/sh-research/README.md`; `train/unchanged_fraction`
+    /// in `metrics.csv` shows the share).
     pub hold_until_moved_px: f32,
 }
 
