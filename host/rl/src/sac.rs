@@ -783,8 +783,6 @@ impl Sac {
             obs::batch_from_rows(sample.next_crops.clone(), &sample.next_floats, n, objects)?;
         let (f_next, _) = self.actor.features_stats(&next, Mode::TrainNoGrad)?;
         let h_next = self.actor.head(&f_next.detach())?;
-        let (f_target, _) = self.critic_target.features_stats(&next, Mode::Eval)?;
-        let f_target = f_target.detach().flatten_all()?.to_vec1::<f32>()?;
         let (f_critic, _) = self.critic.features_stats(&obs, Mode::TrainNoGrad)?;
         let fc = f_critic.detach().flatten_all()?.to_vec1::<f32>()?;
         let [(q1, _), (q2, _)] = self
@@ -792,34 +790,22 @@ impl Sac {
             .q_values(&concat_rows(&fc, &sample.actions, n)?)?;
         let eps: Vec<f32> = (0..n * a).map(|_| rng.sample(StandardNormal)).collect();
         let (a_next, lp_next) = squash_rows(&h_next.mu, &h_next.log_std_raw, &eps, a);
-        let [(tq1, _), (tq2, _)] = self
-            .critic_target
-            .q_values(&concat_rows(&f_target, &a_next, n)?)?;
-        // The same target critics with the batch's statistics instead of the
-        // running ones, and the online critics on s' both ways: a gap between
-        // them shows the running statistics misrepresenting a batch.
-        let min_q = |feat: &[f32]| -> Result<Vec<f32>, RlError> {
-            let x = concat_rows(feat, &a_next, n)?;
-            let (q1, q2) = match self.critic_target.q_values(&x)? {
-                [(q1, _), (q2, _)] => (q1, q2),
-            };
-            Ok(q1.iter().zip(&q2).map(|(x, y)| x.min(*y)).collect())
-        };
-        let (f_tb, _) = self
-            .critic_target
-            .features_stats(&next, Mode::TrainNoGrad)?;
-        let next_q_batch_stats = min_q(&f_tb.detach().flatten_all()?.to_vec1::<f32>()?)?;
-        let online = |mode: Mode| -> Result<Vec<f32>, RlError> {
-            let (f, _) = self.critic.features_stats(&next, mode)?;
+        // min(Q1, Q2)(s', a') of `critic` with its batch norm in `mode`.
+        let min_q = |critic: &Critic, mode: Mode| -> Result<Vec<f32>, RlError> {
+            let (f, _) = critic.features_stats(&next, mode)?;
             let x = concat_rows(&f.detach().flatten_all()?.to_vec1::<f32>()?, &a_next, n)?;
-            let [(q1, _), (q2, _)] = self.critic.q_values(&x)?;
+            let [(q1, _), (q2, _)] = critic.q_values(&x)?;
             Ok(q1.iter().zip(&q2).map(|(x, y)| x.min(*y)).collect())
         };
-        let next_q_online_running = online(Mode::Eval)?;
-        let next_q_online_batch = online(Mode::TrainNoGrad)?;
+        // The target as training computes it, then the same target critics
+        // with the batch's statistics and the online critics on s' both
+        // ways: a gap shows running statistics misrepresenting a batch.
+        let next_q = min_q(&self.critic_target, Mode::Eval)?;
+        let next_q_batch_stats = min_q(&self.critic_target, Mode::TrainNoGrad)?;
+        let next_q_online_running = min_q(&self.critic, Mode::Eval)?;
+        let next_q_online_batch = min_q(&self.critic, Mode::TrainNoGrad)?;
         let alpha = self.log_ent_coef.exp() as f32;
         let gamma = self.cfg.gamma as f32;
-        let next_q: Vec<f32> = tq1.iter().zip(&tq2).map(|(x, y)| x.min(*y)).collect();
         let target = (0..n)
             .map(|r| {
                 sample.rewards[r]
