@@ -6,29 +6,38 @@
 
 use anyhow::{Context, Result};
 use explorllm_rl::checkpoint;
+use explorllm_rl::network::EXTRAS;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::path::PathBuf;
 
-/// One row: loss, q1, q2, target, Qbar', log pi', [Qbar' batch stats, online
-/// running, online batch], max |mu'|, reward, done, floats of s, of s', action,
-/// whether s' = s.
-type Row = (
-    f32,
-    f32,
-    f32,
-    f32,
-    f32,
-    f32,
-    [f32; 3],
-    f32,
-    f32,
-    f32,
-    Vec<f32>,
-    Vec<f32>,
-    Vec<f32>,
-    bool,
-);
+/// One sampled transition and the parts of its Bellman error.
+struct Row {
+    /// `½((Q1 − y)² + (Q2 − y)²)`, the row's share of the critic loss.
+    loss: f32,
+    q1: f32,
+    q2: f32,
+    /// The target y.
+    target: f32,
+    /// `min Q̄(s', a')`, target critics with running statistics.
+    next_q: f32,
+    /// The same with the batch's statistics.
+    next_q_batch: f32,
+    /// The online critics on s', running and batch statistics.
+    online_running: f32,
+    online_batch: f32,
+    /// `log π(a'|s')`.
+    next_log_prob: f32,
+    /// The largest |pre-tanh mean| of the actor at s'.
+    mu_max: f32,
+    reward: f32,
+    done: f32,
+    floats: Vec<f32>,
+    next_floats: Vec<f32>,
+    action: Vec<f32>,
+    /// Whether s' equals s bit for bit.
+    unchanged: bool,
+}
 
 fn main() -> Result<()> {
     let mut args = std::env::args().skip(1);
@@ -42,7 +51,8 @@ fn main() -> Result<()> {
     let sac = checkpoint::from_bytes(&bytes)?;
     let a = sac.config().action_dim;
     let per = sac.buffer().layout().floats;
-    let objects = per / 7;
+    // Per object the network's extras, then one present flag each.
+    let objects = per / (EXTRAS + 1);
     let cb = sac.buffer().layout().crop_bytes;
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let mut rows: Vec<Row> = Vec::new();
@@ -56,35 +66,38 @@ fn main() -> Result<()> {
             let mu = &b.next_mu[r * a..(r + 1) * a];
             let floats = &b.sample.obs_floats[r * per..(r + 1) * per];
             let next_floats = &b.sample.next_floats[r * per..(r + 1) * per];
-            rows.push((
-                0.5 * (e1 * e1 + e2 * e2),
-                b.q1[r],
-                b.q2[r],
-                b.target[r],
-                b.next_q[r],
-                b.next_log_prob[r],
-                [
-                    b.next_q_batch_stats[r],
-                    b.next_q_online_running[r],
-                    b.next_q_online_batch[r],
-                ],
-                mu.iter().fold(0.0f32, |m, v| m.max(v.abs())),
-                b.sample.rewards[r],
-                b.sample.dones[r],
-                floats.to_vec(),
-                next_floats.to_vec(),
-                b.sample.actions[r * a..(r + 1) * a].to_vec(),
-                floats == next_floats
+            rows.push(Row {
+                loss: 0.5 * (e1 * e1 + e2 * e2),
+                q1: b.q1[r],
+                q2: b.q2[r],
+                target: b.target[r],
+                next_q: b.next_q[r],
+                next_q_batch: b.next_q_batch_stats[r],
+                online_running: b.next_q_online_running[r],
+                online_batch: b.next_q_online_batch[r],
+                next_log_prob: b.next_log_prob[r],
+                mu_max: mu.iter().fold(0.0f32, |m, v| m.max(v.abs())),
+                reward: b.sample.rewards[r],
+                done: b.sample.dones[r],
+                unchanged: floats == next_floats
                     && b.sample.obs_crops[r * cb..(r + 1) * cb]
                         == b.sample.next_crops[r * cb..(r + 1) * cb],
-            ));
+                floats: floats.to_vec(),
+                next_floats: next_floats.to_vec(),
+                action: b.sample.actions[r * a..(r + 1) * a].to_vec(),
+            });
         }
     }
     let n = rows.len() as f32;
-    let loss: f32 = rows.iter().map(|r| r.0).sum::<f32>() / n;
-    let lp_mean: f32 = rows.iter().map(|r| r.5).sum::<f32>() / n;
-    let big = rows.iter().filter(|r| r.0 > 1.0).count();
-    let share: f32 = rows.iter().filter(|r| r.0 > 1.0).map(|r| r.0).sum::<f32>() / (loss * n);
+    let loss: f32 = rows.iter().map(|r| r.loss).sum::<f32>() / n;
+    let lp_mean: f32 = rows.iter().map(|r| r.next_log_prob).sum::<f32>() / n;
+    let big = rows.iter().filter(|r| r.loss > 1.0).count();
+    let share: f32 = rows
+        .iter()
+        .filter(|r| r.loss > 1.0)
+        .map(|r| r.loss)
+        .sum::<f32>()
+        / (loss * n);
     println!(
         "alpha {alpha:.4}  critic loss {loss:.4}  mean log pi(a'|s') {lp_mean:.2}  rows with loss > 1: {big}/{} carrying {:.0}% of it",
         rows.len(),
@@ -93,16 +106,20 @@ fn main() -> Result<()> {
     let gap = |f: &dyn Fn(&Row) -> f32| rows.iter().map(f).sum::<f32>() / n;
     println!(
         "mean |Qbar' running - Qbar' batch stats| {:.3}; mean |Q online running - batch| on s' {:.3}; mean Qbar' {:.3}, with batch stats {:.3}",
-        gap(&|r| (r.4 - r.6[0]).abs()),
-        gap(&|r| (r.6[1] - r.6[2]).abs()),
-        gap(&|r| r.4),
-        gap(&|r| r.6[0]),
+        gap(&|r| (r.next_q - r.next_q_batch).abs()),
+        gap(&|r| (r.online_running - r.online_batch).abs()),
+        gap(&|r| r.next_q),
+        gap(&|r| r.next_q_batch),
     );
     // Transitions whose next observation is bit for bit the observation
     // (a step that changed nothing the agent sees).
-    let same: Vec<&Row> = rows.iter().filter(|r| r.13).collect();
-    let same_loss = same.iter().map(|r| r.0).sum::<f32>() / same.len().max(1) as f32;
-    let other_loss = rows.iter().filter(|r| !r.13).map(|r| r.0).sum::<f32>()
+    let same: Vec<&Row> = rows.iter().filter(|r| r.unchanged).collect();
+    let same_loss = same.iter().map(|r| r.loss).sum::<f32>() / same.len().max(1) as f32;
+    let other_loss = rows
+        .iter()
+        .filter(|r| !r.unchanged)
+        .map(|r| r.loss)
+        .sum::<f32>()
         / (rows.len() - same.len()).max(1) as f32;
     println!(
         "transitions with s' = s exactly: {}/{} ({:.1}%), mean loss {same_loss:.3} (others {other_loss:.3})",
@@ -110,7 +127,7 @@ fn main() -> Result<()> {
         rows.len(),
         100.0 * same.len() as f32 / n
     );
-    let mut lps: Vec<f32> = rows.iter().map(|r| r.5).collect();
+    let mut lps: Vec<f32> = rows.iter().map(|r| r.next_log_prob).collect();
     lps.sort_by(f32::total_cmp);
     let q = |p: f32| lps[((lps.len() - 1) as f32 * p) as usize];
     println!(
@@ -120,7 +137,7 @@ fn main() -> Result<()> {
         q(0.99),
         q(1.0)
     );
-    rows.sort_by(|x, y| y.0.total_cmp(&x.0));
+    rows.sort_by(|x, y| y.loss.total_cmp(&x.loss));
     println!("worst rows (in-hand, goal pick/place and present per slot of s and s'):");
     for r in rows.iter().take(15) {
         let flags = |f: &[f32]| -> String {
@@ -140,21 +157,22 @@ fn main() -> Result<()> {
         };
         println!(
             "loss {:7.2} q {:6.2}/{:6.2} y {:6.2} Qbar' {:6.2} (batch stats {:6.2}; online {:6.2} / {:6.2}) logpi' {:6.1} |mu'|max {:5.1} r {:5.2} d {} | s {} | s' {} | a {:?}",
-            r.0,
-            r.1,
-            r.2,
-            r.3,
-            r.4,
-            r.6[0],
-            r.6[1],
-            r.6[2],
-            r.5,
-            r.7,
-            r.8,
-            r.9,
-            flags(&r.10),
-            flags(&r.11),
-            r.12.iter()
+            r.loss,
+            r.q1,
+            r.q2,
+            r.target,
+            r.next_q,
+            r.next_q_batch,
+            r.online_running,
+            r.online_batch,
+            r.next_log_prob,
+            r.mu_max,
+            r.reward,
+            r.done,
+            flags(&r.floats),
+            flags(&r.next_floats),
+            r.action
+                .iter()
                 .map(|v| (v * 100.0).round() / 100.0)
                 .collect::<Vec<_>>()
         );
