@@ -406,7 +406,9 @@ pub struct AffordanceMap {
 pub struct AgentObservation {
     /// Number of object slots (normally [`crate::NUM_OBJECTS`]).
     pub num_objects: u32,
-    /// Crop side in pixels (normally [`crate::CROP_SIZE`]).
+    /// Crop side in crop pixels (normally [`crate::CROP_SIZE`]). A crop pixel
+    /// is one image pixel, or the mean of an `s × s` block of them when the
+    /// perception is set to `crop_scale = s`.
     pub crop_size: u32,
     /// `num_objects × crop_size × crop_size × 4` values, layout
     /// `[object][row][column][channel]`; channels R, G, B in `[0, 1]` and

@@ -58,14 +58,32 @@ pub trait Perception: Send {
 /// The project's perception crate behind the trait: `build_observation`,
 /// `decode_action` / `encode_action` and the deterministic instruction
 /// parser of `explorllm-perception` (built-in name `default`).
+///
+/// Settings (`[perception.settings]`): those of
+/// [`explorllm_perception::ObservationSettings`], e.g. `crop_scale = 2`.
 #[derive(Debug, Clone, Copy, Default)]
-pub struct DefaultPerception;
+pub struct DefaultPerception {
+    settings: explorllm_perception::ObservationSettings,
+}
+
+impl DefaultPerception {
+    /// A perception that cuts the learner's crops as `settings` say.
+    pub fn new(settings: explorllm_perception::ObservationSettings) -> Self {
+        DefaultPerception { settings }
+    }
+}
 
 fn perr(e: impl std::fmt::Display) -> PluginError {
     PluginError::InvalidInput(e.to_string())
 }
 
 impl Perception for DefaultPerception {
+    fn configure(&mut self, settings: &str) -> Result<(), PluginError> {
+        self.settings =
+            explorllm_perception::ObservationSettings::from_toml(settings).map_err(perr)?;
+        Ok(())
+    }
+
     fn labels(&self, obs: &SimObservation) -> Vec<String> {
         explorllm_perception::labels_of(obs)
     }
@@ -88,7 +106,8 @@ impl Perception for DefaultPerception {
         detections: &[Detection],
         goal: Goal,
     ) -> Result<Perceived, PluginError> {
-        explorllm_perception::build_observation(obs, detections, goal).map_err(perr)
+        explorllm_perception::build_observation_with(obs, detections, goal, &self.settings)
+            .map_err(perr)
     }
 
     fn decode(&self, action: &[f32], perceived: &Perceived) -> Result<DecodedAction, PluginError> {

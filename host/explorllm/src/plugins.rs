@@ -247,7 +247,7 @@ impl Registry {
         crate::toy::register(&mut r);
         crate::builtins::register(&mut r);
         r.add_perception("default", || {
-            Ok(Box::new(crate::perception::DefaultPerception))
+            Ok(Box::new(crate::perception::DefaultPerception::default()))
         });
         r.add_planner("template", || Ok(Box::new(crate::planner::TemplatePlanner)));
         r
@@ -555,5 +555,17 @@ mod tests {
             .unwrap()
             .to_string();
         assert!(err.contains("does not exist"), "{err}");
+    }
+
+    #[test]
+    fn the_default_perception_takes_a_crop_scale_and_refuses_others() {
+        let r = Registry::with_builtins();
+        let spec = PluginSpec::Builtin("default".into());
+        assert!(r.perception(&spec, "").is_ok());
+        assert!(r.perception(&spec, "crop_scale = 2").is_ok());
+        for bad in ["crop_scale = 0", "crop_scale = 5", "crop = 2"] {
+            let err = r.perception(&spec, bad).err().unwrap().to_string();
+            assert!(err.contains("crop"), "{bad}: {err}");
+        }
     }
 }

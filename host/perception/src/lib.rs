@@ -33,7 +33,8 @@ pub use interpret::{
     interpret, interpret_or_ask, llm_prompt, parse_llm_reply,
 };
 pub use observation::{
-    DEPTH_SCALE_M, Perceived, build_observation, crop_image, crop_origin, policy_state,
+    DEPTH_SCALE_M, MAX_CROP_SCALE, ObservationSettings, Perceived, build_observation,
+    build_observation_with, crop_image, crop_origin, policy_state,
 };
 pub use pixel::PixelDetector;
 

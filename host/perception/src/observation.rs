@@ -9,7 +9,53 @@ use explorllm_api::{
     ObjectKind, Point, PolicyObject, PolicyState, RgbdImage, SimObservation, TaskKind,
 };
 
+use serde::Deserialize;
+
 use crate::error::PerceptionError;
+
+/// Largest accepted [`ObservationSettings::crop_scale`]: at 4 a crop covers
+/// 112 × 112 image pixels, half the 224-pixel frame.
+pub const MAX_CROP_SCALE: u32 = 4;
+
+/// How the learner's crops are cut: the `[perception.settings]` table of an
+/// experiment config.
+///
+/// The exploration policy's crops are not affected: they stay
+/// [`CROP_SIZE`]² image pixels, as the WIT contract's `affordance-map`
+/// documents, and residuals stay in image pixels.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ObservationSettings {
+    /// `crop_scale`: image pixels per crop pixel along each axis (default 1).
+    /// With `s` the learner's [`CROP_SIZE`]² crop covers `CROP_SIZE · s`
+    /// image pixels around the detection, each crop pixel the mean of an
+    /// `s × s` block. The authors' research code halves the 224 × 224 frame
+    /// before it cuts its 28 × 28 crops, which is `crop_scale = 2`: a crop then
+    /// shows a whole 10 cm letter (about 37 px) instead of its middle.
+    pub crop_scale: u32,
+}
+
+impl Default for ObservationSettings {
+    fn default() -> Self {
+        ObservationSettings { crop_scale: 1 }
+    }
+}
+
+impl ObservationSettings {
+    /// Parses and checks a settings table (TOML text; empty = defaults).
+    pub fn from_toml(text: &str) -> Result<Self, PerceptionError> {
+        let s: ObservationSettings = toml::from_str(text)
+            .map_err(|e| PerceptionError::BadSetting(format!("perception: {}", e.message())))?;
+        if !(1..=MAX_CROP_SCALE).contains(&s.crop_scale) {
+            return Err(PerceptionError::BadSetting(format!(
+                "perception: crop_scale = {} is outside 1..={MAX_CROP_SCALE}; \
+                 use 1 for crops of image pixels or 2 for the research code's half-resolution crops",
+                s.crop_scale
+            )));
+        }
+        Ok(s)
+    }
+}
 
 /// Height that maps to 1.0 in a crop's depth channel: the workspace height
 /// (DESIGN.md §3, z ∈ [0, 0.15] m; `AgentObservation::crops` docs).
@@ -61,7 +107,11 @@ pub fn crop_origin(centre: Point) -> (i64, i64) {
 /// Cuts a `CROP_SIZE`² crop whose top-left pixel is `(x0, y0)`; pixels
 /// outside the frame are padded black at height 0 (as a zero-padded image).
 pub fn crop_image(image: &RgbdImage, x0: i64, y0: i64) -> RgbdImage {
-    let s = CROP_SIZE;
+    cut(image, x0, y0, CROP_SIZE)
+}
+
+/// [`crop_image`] with side `s`.
+fn cut(image: &RgbdImage, x0: i64, y0: i64, s: usize) -> RgbdImage {
     let mut rgb = vec![0u8; s * s * 3];
     let mut depth = vec![0.0f32; s * s];
     let (w, h) = (image.width as i64, image.height as i64);
@@ -90,6 +140,56 @@ pub fn crop_image(image: &RgbdImage, x0: i64, y0: i64) -> RgbdImage {
     }
 }
 
+/// Writes the learner's crop of the `scale · CROP_SIZE` image pixels
+/// centred like [`crop_origin`] around `centre` into `dst`
+/// ([row][col][channel], RGB in [0, 1], height / [`DEPTH_SCALE_M`]), each
+/// crop pixel the mean of a `scale × scale` block (padding counts as black
+/// at height 0). At scale 1 it is `crop` itself, which is passed in so that
+/// it is cut only once.
+fn write_agent_crop(
+    image: &RgbdImage,
+    centre: Point,
+    crop: &RgbdImage,
+    scale: usize,
+    dst: &mut [f32],
+) {
+    let n = CROP_SIZE;
+    let big;
+    let src = if scale == 1 {
+        crop
+    } else {
+        let half = (n * scale / 2) as i64;
+        let (x0, y0) = (
+            centre.x.floor() as i64 - half,
+            centre.y.floor() as i64 - half,
+        );
+        big = cut(image, x0, y0, n * scale);
+        &big
+    };
+    let side = n * scale;
+    let inv = 1.0 / (scale * scale) as f32;
+    for r in 0..n {
+        for c in 0..n {
+            let mut acc = [0.0f32; 4];
+            for j in 0..scale {
+                let row = (r * scale + j) * side + c * scale;
+                for i in 0..scale {
+                    let p = row + i;
+                    acc[0] += src.rgb[p * 3] as f32;
+                    acc[1] += src.rgb[p * 3 + 1] as f32;
+                    acc[2] += src.rgb[p * 3 + 2] as f32;
+                    acc[3] += src.depth[p];
+                }
+            }
+            let d = &mut dst[(r * n + c) * CROP_CHANNELS..(r * n + c + 1) * CROP_CHANNELS];
+            d[0] = acc[0] * inv / 255.0;
+            d[1] = acc[1] * inv / 255.0;
+            d[2] = acc[2] * inv / 255.0;
+            d[3] = (acc[3] * inv / DEPTH_SCALE_M).clamp(0.0, 1.0);
+        }
+    }
+}
+
 /// The best detection answering `label` (highest score, finite centre).
 fn best_detection<'a>(detections: &'a [Detection], label: &str) -> Option<&'a Detection> {
     detections
@@ -111,6 +211,17 @@ pub fn build_observation(
     detections: &[Detection],
     goal: Goal,
 ) -> Result<Perceived, PerceptionError> {
+    build_observation_with(obs, detections, goal, &ObservationSettings::default())
+}
+
+/// [`build_observation`] with the learner's crops cut as `settings` say.
+pub fn build_observation_with(
+    obs: &SimObservation,
+    detections: &[Detection],
+    goal: Goal,
+    settings: &ObservationSettings,
+) -> Result<Perceived, PerceptionError> {
+    let scale = settings.crop_scale.clamp(1, MAX_CROP_SCALE) as usize;
     obs.image.validate().map_err(PerceptionError::BadFrame)?;
     let n = NUM_OBJECTS;
     if obs.objects.len() > n {
@@ -162,12 +273,7 @@ pub fn build_observation(
         }
         let crop = crop_image(&obs.image, origin.0, origin.1);
         let dst = &mut agent.crops[slot * px..(slot + 1) * px];
-        for (p, d) in dst.chunks_exact_mut(CROP_CHANNELS).enumerate() {
-            d[0] = crop.rgb[p * 3] as f32 / 255.0;
-            d[1] = crop.rgb[p * 3 + 1] as f32 / 255.0;
-            d[2] = crop.rgb[p * 3 + 2] as f32 / 255.0;
-            d[3] = (crop.depth[p] / DEPTH_SCALE_M).clamp(0.0, 1.0);
-        }
+        write_agent_crop(&obs.image, centre, &crop, scale, dst);
         out.crops.push(crop);
         agent.centres[slot * 2] = (centre.x / w).clamp(0.0, 1.0);
         agent.centres[slot * 2 + 1] = (centre.y / h).clamp(0.0, 1.0);
@@ -343,6 +449,54 @@ mod tests {
         let ps = policy_state(TaskKind::ShortHorizon, &obs, &p, None);
         assert_eq!(ps.objects.len(), NUM_OBJECTS);
         assert_eq!(ps.holding, Some(1));
+    }
+
+    #[test]
+    fn a_crop_scale_averages_blocks_and_leaves_the_policy_crop_alone() {
+        let obs = SimObservation {
+            image: frame(),
+            objects: vec![truth("blue letter O", ObjectKind::Letter)],
+            ..Default::default()
+        };
+        let dets = [det("blue letter O", 20.5, 15.5, 1.0)];
+        let one = build_observation(&obs, &dets, Goal::default()).unwrap();
+        let settings = ObservationSettings::from_toml("crop_scale = 2").unwrap();
+        let two = build_observation_with(&obs, &dets, Goal::default(), &settings).unwrap();
+        // The policy's crop, its origin and the residual mapping do not change.
+        assert_eq!(one.crops, two.crops);
+        assert_eq!(one.crop_origins, two.crop_origins);
+        assert_eq!(one.objects, two.objects);
+        let px = CROP_SIZE * CROP_SIZE * 4;
+        let at = |r: usize, c: usize, ch: usize| two.agent.crops[(r * CROP_SIZE + c) * 4 + ch];
+        // Crop pixel (c, r) covers image columns 20 - 28 + 2c .. +1, rows 15 - 28 + 2r .. +1;
+        // red = column + 1, so inside the frame its mean is 20 - 28 + 2c + 1.5.
+        for (r, c) in [(14usize, 14usize), (10, 20), (20, 5)] {
+            let (x, y) = (20 - 28 + 2 * c as i64, 15 - 28 + 2 * r as i64);
+            assert!((0..39).contains(&x) && (0..29).contains(&y));
+            assert!(
+                (at(r, c, 0) - (x as f32 + 1.5) / 255.0).abs() < 1e-6,
+                "{r} {c}"
+            );
+            assert!((at(r, c, 1) - (y as f32 + 1.5) / 255.0).abs() < 1e-6);
+            let h = (x as f32 + 0.5) / 1000.0 / DEPTH_SCALE_M;
+            assert!((at(r, c, 3) - h).abs() < 1e-6);
+        }
+        // Wider than the frame: the corner crop pixel is all padding, and a
+        // block half outside is averaged with black.
+        assert_eq!(at(0, 0, 0), 0.0);
+        assert_eq!(at(14, 24, 0), 0.0); // columns 40, 41: outside the 40-pixel frame
+        assert!((at(14, 23, 0) - 39.5 / 255.0).abs() < 1e-6); // columns 38, 39
+        // Rows -1 and 0 (crop row 6): one padded, one of green 1.
+        assert!((at(6, 14, 1) - 0.5 / 255.0).abs() < 1e-6);
+        assert!(two.agent.crops.len() == NUM_OBJECTS * px && one.agent.crops != two.agent.crops);
+        // Bad settings are refused with what to do.
+        for bad in ["crop_scale = 0", "crop_scale = 9", "scale = 2"] {
+            assert!(ObservationSettings::from_toml(bad).is_err(), "{bad}");
+        }
+        assert_eq!(
+            ObservationSettings::from_toml("").unwrap(),
+            ObservationSettings::default()
+        );
     }
 
     #[test]
