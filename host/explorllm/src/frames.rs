@@ -1,11 +1,16 @@
 //! Rendered episode frames for people: the simulator's top-down RGB frame
 //! with the exploration policy's low-level affordance map laid over the
 //! chosen object's crop, the crop's outline, and the point the host sampled
-//! from the map. One PNG per step, captioned with what was done and how it went.
+//! from the map. One PNG per step, captioned with what was done and how it went,
+//! and beside it the learner's view of the same step: its crops, colour
+//! above height, as the perception cut them (`crop_scale` included).
 
 use std::path::{Path, PathBuf};
 
-use explorllm_api::{AffordanceMap, CROP_SIZE, ExplorationPolicy, Primitive, RgbdImage, StepError};
+use explorllm_api::{
+    AffordanceMap, AgentObservation, CROP_CHANNELS, CROP_SIZE, ExplorationPolicy, Primitive,
+    RgbdImage, StepError,
+};
 use plotters::prelude::*;
 use rand_chacha::ChaCha8Rng;
 
@@ -131,8 +136,77 @@ fn draw_frame(
     Ok(())
 }
 
+/// Draws the learner's crops of `agent` to `path`: one column per object
+/// slot, colour above and height (black = table, white = the 0.15 m
+/// workspace top) below, each crop pixel a `scale`-wide square, the slot's
+/// label under it (`-` for a masked slot).
+pub fn draw_agent_crops(
+    agent: &AgentObservation,
+    labels: &[String],
+    scale: u32,
+    path: &Path,
+) -> Result<()> {
+    crate::plot::ensure_font();
+    let err = |e: &dyn std::fmt::Display| {
+        Error::io(
+            "cannot draw the learner's crops",
+            path,
+            std::io::Error::other(e.to_string()),
+        )
+    };
+    let n = agent.crop_size as usize;
+    let slots = agent.num_objects as usize;
+    let px = n * n * CROP_CHANNELS;
+    if agent.crops.len() != slots * px {
+        return Err(err(&format!(
+            "{} crop values for {slots} slots of {n}²×{CROP_CHANNELS}",
+            agent.crops.len()
+        )));
+    }
+    let (cell, gap, label_h) = (n as u32 * scale, 6u32, 18u32);
+    let width = slots as u32 * (cell + gap) + gap;
+    let height = 2 * cell + 3 * gap + label_h;
+    let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let s = scale as i32;
+    for slot in 0..slots {
+        let crop = &agent.crops[slot * px..(slot + 1) * px];
+        let x0 = (gap + slot as u32 * (cell + gap)) as i32;
+        for r in 0..n {
+            for c in 0..n {
+                let v = &crop[(r * n + c) * CROP_CHANNELS..(r * n + c + 1) * CROP_CHANNELS];
+                let byte = |x: f32| (x.clamp(0.0, 1.0) * 255.0).round() as u8;
+                let colour = RGBColor(byte(v[0]), byte(v[1]), byte(v[2]));
+                let h = byte(v[3]);
+                for (row0, fill) in [
+                    (gap as i32, colour),
+                    ((2 * gap + cell) as i32, RGBColor(h, h, h)),
+                ] {
+                    let (px, py) = (x0 + c as i32 * s, row0 + r as i32 * s);
+                    root.draw(&Rectangle::new([(px, py), (px + s, py + s)], fill.filled()))
+                        .map_err(|e| err(&e))?;
+                }
+            }
+        }
+        let present = agent.present.get(slot).is_some_and(|&p| p > 0.5);
+        let label = match labels.get(slot) {
+            Some(l) if present && !l.is_empty() => l.as_str(),
+            _ => "-",
+        };
+        root.draw(&Text::new(
+            label.to_string(),
+            (x0, (2 * cell + 3 * gap) as i32),
+            ("sans-serif", 12).into_font().color(&BLACK),
+        ))
+        .map_err(|e| err(&e))?;
+    }
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
 /// Runs `episodes` episodes of the exploration policy alone (as CaP does)
-/// and writes one PNG per step into `out`, named `episode{k}-step{t}.png`.
+/// and writes two PNGs per step into `out`: `episode{k}-step{t}.png` (the
+/// frame) and `episode{k}-step{t}-learner.png` ([`draw_agent_crops`]).
 /// Frames show the state *before* each action, with the map the policy made
 /// for it and the point sampled from it; the caption tells the outcome.
 pub fn render_policy_episodes(
@@ -172,6 +246,13 @@ pub fn render_policy_episodes(
             // The frame shows what the policy saw, so keep it before stepping.
             let image = env.observation().image.clone();
             let origin = env.perceived().crop_origins[slot];
+            let learner = env.perceived().agent.clone();
+            let labels: Vec<String> = env
+                .perceived()
+                .objects
+                .iter()
+                .map(|o| o.label.clone())
+                .collect();
             let step = env.step(&action)?;
             let r = &step.result;
             let outcome = if r.info.success {
@@ -196,6 +277,8 @@ pub fn render_policy_episodes(
             );
             let path = out.join(format!("episode{k}-step{t}.png"));
             draw_frame(&image, origin, &map, (u, v), &caption, scale, &path)?;
+            let crops = out.join(format!("episode{k}-step{t}-learner.png"));
+            draw_agent_crops(&learner, &labels, scale.max(3), &crops)?;
             written.push(RenderedStep { path, caption });
             if r.terminated || r.truncated {
                 break;
@@ -226,4 +309,42 @@ pub fn render_from_config(
     let mut env = build_env(config, registry, task, &detector)?;
     let mut policy = registry.policy(&config.policy.plugin, &config.policy.settings_text(&[]))?;
     render_policy_episodes(&mut env, policy.as_mut(), episodes, seed, scale, out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use explorllm_api::NUM_OBJECTS;
+
+    /// Width and height from a PNG's IHDR chunk.
+    fn png_size(path: &Path) -> (u32, u32) {
+        let b = std::fs::read(path).unwrap();
+        assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n");
+        let be = |i: usize| u32::from_be_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
+        (be(16), be(20))
+    }
+
+    #[test]
+    fn learner_crops_are_drawn_one_column_per_slot_and_bad_lengths_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let n = CROP_SIZE;
+        let mut agent = AgentObservation {
+            num_objects: NUM_OBJECTS as u32,
+            crop_size: n as u32,
+            crops: vec![0.5; NUM_OBJECTS * n * n * CROP_CHANNELS],
+            present: vec![1.0; NUM_OBJECTS],
+            ..Default::default()
+        };
+        let labels: Vec<String> = (0..NUM_OBJECTS).map(|i| format!("object {i}")).collect();
+        let path = dir.path().join("crops.png");
+        draw_agent_crops(&agent, &labels, 3, &path).unwrap();
+        let cell = n as u32 * 3;
+        assert_eq!(
+            png_size(&path),
+            (NUM_OBJECTS as u32 * (cell + 6) + 6, 2 * cell + 18 + 18)
+        );
+        agent.crops.pop();
+        let err = draw_agent_crops(&agent, &labels, 3, &path).unwrap_err();
+        assert!(err.to_string().contains("crop values"), "{err}");
+    }
 }
