@@ -387,7 +387,9 @@ pub struct ExperimentConfig {
     pub sim: PluginSection,
     /// The training detector (paper: ground truth with centre noise).
     pub detector: PluginSection,
-    /// The observation builder and action mapping (`builtin:` only).
+    /// The observation builder and action mapping (`builtin:` only; default
+    /// `builtin:default`, whose settings table is
+    /// `explorllm_perception::ObservationSettings`: `crop_scale`).
     #[serde(default = "default_perception")]
     pub perception: PluginSection,
     /// The exploration policy (LLM code, normally `wasm:`).
