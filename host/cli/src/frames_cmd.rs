@@ -1,5 +1,6 @@
 //! `explorllm frames CONFIG ...`: episodes of the config's exploration
-//! policy rendered to PNG, with its affordance maps overlaid.
+//! policy rendered to PNG, with its affordance maps overlaid, and beside
+//! each frame the learner's crops of the same step (`-learner.png`).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -48,6 +49,10 @@ pub fn run(args: FramesArgs) -> anyhow::Result<ExitCode> {
     for s in &steps {
         println!("{}  {}", s.path.display(), s.caption);
     }
-    println!("wrote {} frames to {}", steps.len(), args.out.display());
+    println!(
+        "wrote {} frames to {}, each with the learner's crops beside it (*-learner.png)",
+        steps.len(),
+        args.out.display()
+    );
     Ok(ExitCode::SUCCESS)
 }

@@ -43,7 +43,7 @@ enum Command {
     EvalDetector(perception_cmd::EvalDetectorArgs),
     /// Train an ExploRLLM agent (Algorithm 1 over the configured plugins).
     Train(train_cmd::TrainArgs),
-    /// Render episodes of the exploration policy with its affordance maps overlaid (PNG).
+    /// Render episodes of the exploration policy with its affordance maps overlaid, and the learner's crops (PNG).
     Frames(frames_cmd::FramesArgs),
     /// Evaluate a checkpoint or a baseline; one JSON line last.
     Eval(eval_cmd::EvalArgs),

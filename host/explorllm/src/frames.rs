@@ -46,6 +46,11 @@ pub struct RenderedStep {
     pub caption: String,
 }
 
+/// A drawing error on `path`, as an I/O error saying `what` failed.
+fn png_err(what: &'static str, path: &Path, e: &dyn std::fmt::Display) -> Error {
+    Error::io(what, path, std::io::Error::other(e.to_string()))
+}
+
 /// Draws `img` with `map` over the crop whose top-left pixel is `origin`, the
 /// sampled crop point `(u, v)`, and `caption`, scaled up `scale`×, to `path`.
 fn draw_frame(
@@ -75,13 +80,7 @@ fn draw_frame(
         let v = *map.values.get((cy * n + cx) as usize)?;
         (v.is_finite() && v > 0.0).then_some(v / max)
     };
-    let err = |e: &dyn std::fmt::Display| {
-        Error::io(
-            "cannot draw the frame",
-            path,
-            std::io::Error::other(e.to_string()),
-        )
-    };
+    let err = |e: &dyn std::fmt::Display| png_err("cannot draw the frame", path, e);
     let root = BitMapBackend::new(path, (w * scale, h * scale + CAPTION_PX)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(&e))?;
     for y in 0..h {
@@ -147,13 +146,7 @@ pub fn draw_agent_crops(
     path: &Path,
 ) -> Result<()> {
     crate::plot::ensure_font();
-    let err = |e: &dyn std::fmt::Display| {
-        Error::io(
-            "cannot draw the learner's crops",
-            path,
-            std::io::Error::other(e.to_string()),
-        )
-    };
+    let err = |e: &dyn std::fmt::Display| png_err("cannot draw the learner's crops", path, e);
     let n = agent.crop_size as usize;
     let slots = agent.num_objects as usize;
     let px = n * n * CROP_CHANNELS;
