@@ -1,6 +1,8 @@
 //! Takes a checkpoint's soft Bellman error apart: which transitions of its
 //! replay buffer carry the critic loss, and whether the target's entropy
 //! term (−α log π(a'|s')), the target critics or the rewards drive them.
+//! With `residual_entropy_dims` set it also prints the residual's own α and
+//! the residual's share of `log π(a'|s')`.
 //!
 //! Run: `cargo run --release -p explorllm-rl --example td_diag -- RUN/checkpoints/final [BATCHES]`
 
@@ -57,9 +59,13 @@ fn main() -> Result<()> {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let mut rows: Vec<Row> = Vec::new();
     let mut alpha = 0.0;
+    let mut alpha_residual = None;
+    let mut lp_residual_sum = 0.0f32;
     for _ in 0..batches {
         let b = sac.td_breakdown(256, &mut rng)?;
         alpha = b.alpha;
+        alpha_residual = b.alpha_residual;
+        lp_residual_sum += b.next_log_prob_residual.iter().sum::<f32>();
         for r in 0..b.q1.len() {
             let e1 = b.q1[r] - b.target[r];
             let e2 = b.q2[r] - b.target[r];
@@ -103,6 +109,13 @@ fn main() -> Result<()> {
         rows.len(),
         100.0 * share
     );
+    if let Some(ar) = alpha_residual {
+        println!(
+            "residual alpha {ar:.4}  mean log pi(a'|s') of the residual {:.2}, of the leading dimensions {:.2}",
+            lp_residual_sum / n,
+            lp_mean - lp_residual_sum / n
+        );
+    }
     let gap = |f: &dyn Fn(&Row) -> f32| rows.iter().map(f).sum::<f32>() / n;
     println!(
         "mean |Qbar' running - Qbar' batch stats| {:.3}; mean |Q online running - batch| on s' {:.3}; mean Qbar' {:.3}, with batch stats {:.3}",
