@@ -49,7 +49,11 @@ fn main() -> Result<()> {
         args.next()
             .context("usage: bench_checkpoint CHECKPOINT_DIR [UPDATES] [ftz]")?,
     );
-    let updates: usize = args.next().map_or(Ok(40), |s| s.parse())?;
+    let updates: usize = args
+        .next()
+        .map_or(Ok(40), |s| s.parse())
+        .context("UPDATES must be a whole number (give it before `ftz`)")?;
+    anyhow::ensure!(updates > 0, "UPDATES must be at least 1");
     let ftz = args.next().as_deref() == Some("ftz");
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(2)
