@@ -26,6 +26,12 @@ pub struct SweepArgs {
     /// Write a Slurm job array and manifest into this folder instead of running.
     #[arg(long)]
     pub slurm: Option<PathBuf>,
+    /// Train every run's warm-up on its own. By default a local sweep
+    /// trains the warm-up once per seed (the runs of a seed are identical
+    /// up to train.warmup_steps) and starts the seed's other runs from it;
+    /// the results are the same either way. Slurm tasks never share.
+    #[arg(long)]
+    pub no_share_warmup: bool,
 }
 
 /// Runs `explorllm sweep`.
@@ -45,7 +51,7 @@ pub fn run(args: SweepArgs) -> anyhow::Result<ExitCode> {
         &Registry::with_builtins(),
         &explorllm::preflight::training_slots(&widest),
     )?;
-    let p = plan(&base, &eps, &seeds, &dir)?;
+    let p = plan(&base, &eps, &seeds, &dir, !args.no_share_warmup)?;
     if let Some(s) = &args.slurm {
         let bin = std::env::current_exe()
             .map(|p| p.display().to_string())

@@ -1,4 +1,5 @@
-//! `explorllm train CONFIG.toml [--out DIR] [--resume] [--quiet]`.
+//! `explorllm train CONFIG.toml [--out DIR] [--resume] [--quiet]
+//! [--keep-warmup] [--fork-from CHECKPOINT]`.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -21,6 +22,19 @@ pub struct TrainArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Also keep the state at the end of the warm-up (the last episode
+    /// boundary at or before train.warmup_steps) as checkpoints/warmup, so
+    /// that runs with another ε can start from it with --fork-from.
+    #[arg(long)]
+    pub keep_warmup: bool,
+    /// Start from another run's warm-up instead of step 0, e.g.
+    /// `--fork-from runs/eps0/checkpoints/warmup`. That run's config must
+    /// equal this one but for train.epsilon and name; the result is the
+    /// same as training this config from the start (ε acts only after the
+    /// warm-up), W steps sooner. Its logs up to there are copied. Ignored
+    /// when --out already holds checkpoints (use --resume for those).
+    #[arg(long, value_name = "CHECKPOINT")]
+    pub fork_from: Option<PathBuf>,
     /// Swap one plugin of the config without editing it: `SECTION=SPEC`,
     /// e.g. `--plugin sim=wasm:plugins/target/wasm32-wasip2/release/sim_kinematic.wasm`
     /// (SECTION: sim, detector, eval.detector, policy, algorithm; a relative
@@ -125,6 +139,8 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
         &TrainOptions {
             resume: args.resume,
             stop_at: None,
+            keep_warmup: args.keep_warmup,
+            fork_from: args.fork_from,
         },
         &mut Bar(bar),
     )?;

@@ -19,8 +19,12 @@ pub const LEARNER_FILE: &str = "learner.bin";
 pub const LOOP_FILE: &str = "loop.json";
 /// File of the config inside a checkpoint.
 pub const CONFIG_FILE: &str = "config.toml";
-/// Checkpoints kept besides `final` (older ones are deleted).
+/// Periodic checkpoints kept besides `final` and `warmup` (older ones are deleted).
 pub const KEEP: usize = 2;
+/// Name of the checkpoint taken at the end of the warm-up (see
+/// `TrainOptions::keep_warmup`): the state at the last episode boundary at
+/// or before step W, from which runs with another ε can start.
+pub const WARMUP: &str = "warmup";
 
 /// Writes `bytes` to `path` through a temporary sibling, fsync and rename.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
@@ -61,8 +65,9 @@ fn fault_pause() {
     }
 }
 
-/// Writes a checkpoint named `name` under `root` (e.g. `run/checkpoints`),
-/// points `latest` at it unless `name` is `final`, and prunes old ones.
+/// Writes a checkpoint named `name` under `root` (e.g. `run/checkpoints`).
+/// A periodic one (named by [`step_name`]) becomes `latest` and old periodic
+/// ones are pruned; `final` and [`WARMUP`] are kept beside them.
 pub fn save<L: Serialize>(
     root: &Path,
     name: &str,
@@ -88,7 +93,7 @@ pub fn save<L: Serialize>(
         std::fs::remove_dir_all(&dir).map_err(|e| Error::io("cannot replace", &dir, e))?;
     }
     std::fs::rename(&tmp, &dir).map_err(|e| Error::io("cannot rename into", &dir, e))?;
-    if name != "final" {
+    if name.starts_with("step-") {
         write_atomic(&root.join("latest"), name.as_bytes())?;
         prune(root)?;
     }
@@ -193,6 +198,13 @@ mod tests {
             "old checkpoints are pruned"
         );
         assert_eq!(resolve(t.path()).unwrap(), l);
+        save(&root, WARMUP, &[2], &2u64, "").unwrap();
+        assert!(
+            latest(&root).unwrap().ends_with(step_name(30)),
+            "warmup is not latest"
+        );
+        save(&root, &step_name(40), &[40], &40u64, "").unwrap();
+        assert!(root.join(WARMUP).exists(), "warmup is never pruned");
         save(&root, "final", &[1], &1u64, "").unwrap();
         assert!(resolve(t.path()).unwrap().ends_with("final"));
         assert!(resolve(&t.path().join("nope")).is_err());

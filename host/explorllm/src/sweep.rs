@@ -4,6 +4,13 @@
 //! skipped, an interrupted one resumes from its latest checkpoint. Runs go
 //! to local worker threads, or `--slurm` writes a job-array script plus a
 //! manifest with one line per run.
+//!
+//! Runs that differ only in ε are the same run up to step W (Algorithm 1
+//! applies ε only after the warm-up), so a local sweep trains the warm-up
+//! once per seed: the seed's first run keeps its warm-up checkpoint and the
+//! seed's other runs start from it (`TrainOptions::fork_from`), which saves
+//! W steps of every such run and changes none of their results. Slurm tasks
+//! run independently of each other and train their own warm-ups.
 
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -27,6 +34,10 @@ pub struct RunSpec {
     pub seed: u64,
     /// The run folder, relative to the sweep folder.
     pub dir: PathBuf,
+    /// The run folder (relative to the sweep folder) of the run with the
+    /// same seed whose warm-up this run starts from, when shared.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub warmup_from: Option<PathBuf>,
 }
 
 /// The plan of a sweep (`sweep.json`).
@@ -82,8 +93,17 @@ pub fn run_name(epsilon: f64, seed: u64) -> String {
 }
 
 /// Writes the plan and one config per run under `dir` (existing run
-/// configs must match, so a sweep can be re-planned and continued).
-pub fn plan(base: &ExperimentConfig, eps: &[f64], seeds: &[u64], dir: &Path) -> Result<SweepPlan> {
+/// configs must match, so a sweep can be re-planned and continued). With
+/// `share_warmup` (and W > 0), each unfinished run of a seed names the
+/// run whose warm-up it starts from (see `warmup_donor`).
+pub fn plan(
+    base: &ExperimentConfig,
+    eps: &[f64],
+    seeds: &[u64],
+    dir: &Path,
+    share_warmup: bool,
+) -> Result<SweepPlan> {
+    let share = share_warmup && base.train.warmup_steps > 0;
     let mut runs = Vec::new();
     for &e in eps {
         for &s in seeds {
@@ -110,11 +130,16 @@ pub fn plan(base: &ExperimentConfig, eps: &[f64], seeds: &[u64], dir: &Path) -> 
             } else {
                 crate::checkpoint::write_atomic(&path, text.as_bytes())?;
             }
+            let warmup_from = share
+                .then(|| warmup_donor(base, eps, s, dir))
+                .flatten()
+                .filter(|d| *d != rel && !run_dir.join("done.json").exists());
             runs.push(RunSpec {
                 index: runs.len(),
                 epsilon: e,
                 seed: s,
                 dir: rel,
+                warmup_from,
             });
         }
     }
@@ -129,6 +154,40 @@ pub fn plan(base: &ExperimentConfig, eps: &[f64], seeds: &[u64], dir: &Path) -> 
     Ok(p)
 }
 
+/// The run of seed `seed` whose warm-up the seed's other runs start from:
+/// the first (in the order of `eps`) that has kept its warm-up, else the
+/// first that can still keep it (not finished, and not resumable only from
+/// a checkpoint past the warm-up), else none. So a sweep re-planned over
+/// runs trained earlier, or by another binary, still shares where it can.
+fn warmup_donor(base: &ExperimentConfig, eps: &[f64], seed: u64, dir: &Path) -> Option<PathBuf> {
+    let rel = |e: f64| PathBuf::from("runs").join(run_name(e, seed));
+    if let Some(&e) = eps.iter().find(|&&e| {
+        warmup_checkpoint(dir, &rel(e))
+            .join(crate::checkpoint::LOOP_FILE)
+            .exists()
+    }) {
+        return Some(rel(e));
+    }
+    eps.iter().copied().map(rel).find(|r| {
+        let run = dir.join(r);
+        if run.join("done.json").exists() {
+            return false;
+        }
+        let latest = crate::checkpoint::latest(&run.join("checkpoints"));
+        let step = latest
+            .as_ref()
+            .and_then(|p| p.file_name())
+            .and_then(|n| n.to_str())
+            .and_then(|n| n.strip_prefix("step-"))
+            .and_then(|n| n.parse::<u64>().ok());
+        match (latest, step) {
+            (None, _) => true,
+            (Some(_), Some(s)) => s <= base.train.warmup_steps,
+            (Some(_), None) => false,
+        }
+    })
+}
+
 /// Reads `sweep.json`.
 pub fn load_plan(dir: &Path) -> Result<SweepPlan> {
     let p = dir.join("sweep.json");
@@ -137,10 +196,27 @@ pub fn load_plan(dir: &Path) -> Result<SweepPlan> {
         .map_err(|e| Error::Usage(format!("{} is not a sweep plan: {e}", p.display())))
 }
 
-/// Runs one planned run (skipped when done, resumed when interrupted).
-pub fn run_one(dir: &Path, run: &RunSpec, registry: &Registry) -> Result<TrainSummary> {
+/// Runs one planned run (skipped when done, resumed when interrupted). A
+/// run that others start from keeps its warm-up checkpoint; a run planned
+/// to start from another's warm-up does so when that checkpoint exists and
+/// trains its own warm-up otherwise.
+pub fn run_one(
+    dir: &Path,
+    plan: &SweepPlan,
+    run: &RunSpec,
+    registry: &Registry,
+) -> Result<TrainSummary> {
     let run_dir = dir.join(&run.dir);
     let config = ExperimentConfig::load(&run_dir.join("config.toml"))?;
+    let keep_warmup = plan
+        .runs
+        .iter()
+        .any(|r| r.warmup_from.as_ref() == Some(&run.dir));
+    let fork_from = run
+        .warmup_from
+        .as_ref()
+        .map(|d| warmup_checkpoint(dir, d))
+        .filter(|c| c.join(crate::checkpoint::LOOP_FILE).exists());
     train(
         &config,
         registry,
@@ -148,16 +224,55 @@ pub fn run_one(dir: &Path, run: &RunSpec, registry: &Registry) -> Result<TrainSu
         &TrainOptions {
             resume: true,
             stop_at: None,
+            keep_warmup,
+            fork_from,
         },
         &mut Quiet,
     )
 }
 
+/// The warm-up checkpoint of the run in `run` (relative to the sweep folder `dir`).
+pub fn warmup_checkpoint(dir: &Path, run: &Path) -> PathBuf {
+    dir.join(run)
+        .join("checkpoints")
+        .join(crate::checkpoint::WARMUP)
+}
+
 /// Called as each run of a local sweep ends: (runs done, runs in total, the run, its result).
 pub type RunProgress<'a> = dyn Fn(usize, usize, &RunSpec, &Result<TrainSummary>) + Sync + 'a;
 
+/// Where a run of a local sweep stands.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Slot {
+    Pending,
+    Running,
+    Ended,
+}
+
+/// Whether `run` can start now: it shares no warm-up, or its warm-up
+/// checkpoint is there, or its donor has ended without one, or the run has
+/// checkpoints of its own to resume.
+fn ready(dir: &Path, plan: &SweepPlan, slots: &[Slot], run: &RunSpec) -> bool {
+    let Some(from) = &run.warmup_from else {
+        return true;
+    };
+    let donor_ended = plan
+        .runs
+        .iter()
+        .position(|r| &r.dir == from)
+        .is_none_or(|i| slots[i] == Slot::Ended);
+    donor_ended
+        || warmup_checkpoint(dir, from)
+            .join(crate::checkpoint::LOOP_FILE)
+            .exists()
+        || crate::checkpoint::latest(&dir.join(&run.dir).join("checkpoints")).is_some()
+        || dir.join(&run.dir).join("done.json").exists()
+}
+
 /// Runs the plan on `workers` local threads; `progress(done, total, run,
-/// result)` is called as each run ends. Returns one result per run.
+/// result)` is called as each run ends. Returns one result per run. Each
+/// worker takes the first run in plan order that can start; a run sharing
+/// a warm-up waits until its donor has passed step W.
 pub fn run_local(
     dir: &Path,
     plan: &SweepPlan,
@@ -165,16 +280,37 @@ pub fn run_local(
     workers: usize,
     progress: &RunProgress<'_>,
 ) -> Vec<(RunSpec, Result<TrainSummary>)> {
-    let next = AtomicUsize::new(0);
+    let slots = Mutex::new(vec![Slot::Pending; plan.runs.len()]);
     let done = AtomicUsize::new(0);
     let results = Mutex::new(Vec::new());
+    let take = || -> Option<usize> {
+        loop {
+            {
+                let mut s = slots
+                    .lock()
+                    .expect("no worker panics while holding the lock");
+                if !s.contains(&Slot::Pending) {
+                    return None;
+                }
+                let pick = (0..s.len())
+                    .find(|&i| s[i] == Slot::Pending && ready(dir, plan, &s, &plan.runs[i]));
+                if let Some(i) = pick {
+                    s[i] = Slot::Running;
+                    return Some(i);
+                }
+            }
+            std::thread::sleep(std::time::Duration::from_millis(200));
+        }
+    };
     std::thread::scope(|s| {
         for _ in 0..workers.max(1) {
             s.spawn(|| {
-                loop {
-                    let i = next.fetch_add(1, Ordering::SeqCst);
-                    let Some(run) = plan.runs.get(i) else { break };
-                    let r = run_one(dir, run, registry);
+                while let Some(i) = take() {
+                    let run = &plan.runs[i];
+                    let r = run_one(dir, plan, run, registry);
+                    slots
+                        .lock()
+                        .expect("no worker panics while holding the lock")[i] = Slot::Ended;
                     let d = done.fetch_add(1, Ordering::SeqCst) + 1;
                     progress(d, plan.runs.len(), run, &r);
                     results

@@ -144,6 +144,33 @@ pub fn read_records(bytes: &[u8]) -> Result<Vec<Vec<u8>>, String> {
     Ok(out)
 }
 
+/// The length of the longest prefix of `bytes` made of whole records with
+/// good CRCs (a file that another process is appending to may end in part
+/// of a record).
+pub fn whole_records_len(bytes: &[u8]) -> usize {
+    let mut i = 0;
+    while bytes.len() - i >= 12 {
+        let len_bytes = &bytes[i..i + 8];
+        let len = u64::from_le_bytes(len_bytes.try_into().expect("8 bytes")) as usize;
+        let crc = u32::from_le_bytes(bytes[i + 8..i + 12].try_into().expect("4 bytes"));
+        let start = i + 12;
+        if crc != masked_crc(len_bytes) || bytes.len() - start < len.saturating_add(4) {
+            break;
+        }
+        let data = &bytes[start..start + len];
+        let crc = u32::from_le_bytes(
+            bytes[start + len..start + len + 4]
+                .try_into()
+                .expect("4 bytes"),
+        );
+        if crc != masked_crc(data) {
+            break;
+        }
+        i = start + len + 4;
+    }
+    i
+}
+
 /// Appends scalar events to one `events.out.tfevents.*` file.
 pub struct EventWriter {
     path: PathBuf,
@@ -228,6 +255,10 @@ mod tests {
         assert_eq!(&e[9..12], &[0x10, 0xac, 0x02]); // step 300 as a varint
         let tail = &e[e.len() - 4..];
         assert_eq!(f32::from_le_bytes(tail.try_into().unwrap()), 0.5);
+        assert_eq!(whole_records_len(&file), file.len());
+        let first = record(&version_event(1.0)).len();
+        assert_eq!(whole_records_len(&file[..file.len() - 3]), first);
+        assert_eq!(whole_records_len(&file[..first + 5]), first);
         let mut bad = file.clone();
         let n = bad.len();
         bad[n - 6] ^= 1;

@@ -126,6 +126,19 @@ pub struct TrainOptions {
     /// Stop abruptly once this many steps are taken, writing nothing more
     /// (simulates a kill; used by tests).
     pub stop_at: Option<u64>,
+    /// Also keep the state at the end of the warm-up as
+    /// `checkpoints/warmup` (see [`checkpoint::WARMUP`]), for runs that
+    /// start from it with another ε (`fork_from`).
+    pub keep_warmup: bool,
+    /// Start a new run from this checkpoint instead of step 0: the warm-up
+    /// of a run that differs from this one in ε (and name) alone, taken at
+    /// or before step W. Until step W, ε changes nothing (Algorithm 1 draws
+    /// `j` at every step but only uses it after W), so the run continues
+    /// exactly as if it had been trained from the start with its own ε. The
+    /// logs up to the checkpoint are copied from the checkpoint's run
+    /// folder. Ignored when the run already has checkpoints of its own
+    /// (they are resumed).
+    pub fork_from: Option<PathBuf>,
 }
 
 /// The result of a training call.
@@ -253,6 +266,10 @@ pub fn train(
         )));
     }
     let mut learner = build_learner(config, registry)?;
+    let fork = match (&previous, &opts.fork_from) {
+        (None, Some(from)) => Some(load_fork(config, from, out)?),
+        _ => None,
+    };
     let mut state = match (&previous, opts.resume) {
         (Some(dir), true) => {
             let c: checkpoint::Loaded<LoopState> = checkpoint::load(dir)?;
@@ -280,6 +297,18 @@ pub fn train(
                 c.loop_state.step
             ));
             c.loop_state
+        }
+        _ if fork.is_some() => {
+            let c = fork.as_ref().expect("matched above");
+            learner.load_state(&c.learner).map_err(|e| {
+                Error::plugin(format!("learner.load_state from {}", c.dir.display()), e)
+            })?;
+            obs.message(&format!(
+                "starting from the warm-up in {} at step {}",
+                c.dir.display(),
+                c.loop_state.step
+            ));
+            c.loop_state.clone()
         }
         _ => LoopState {
             version: LOOP_STATE_VERSION,
@@ -310,6 +339,20 @@ pub fn train(
         .as_ref()
         .filter(|_| opts.resume)
         .map(|_| state.step);
+    let keep = match &fork {
+        Some(c) => Some(copy_fork_logs(c, out)?),
+        None => {
+            if previous.is_none() {
+                // A fresh start: a note from an earlier, abandoned fork is stale.
+                let note = out.join(FORK_FILE);
+                if note.exists() {
+                    std::fs::remove_file(&note)
+                        .map_err(|e| Error::io("cannot remove", &note, e))?;
+                }
+            }
+            keep
+        }
+    };
     let mut episodes_csv = CsvLog::open(
         &out.join("episodes.csv"),
         &[
@@ -377,6 +420,20 @@ pub fn train(
     let session_start_step = state.step;
     obs.start(state.step, total);
     let window = config.train.window;
+    if opts.keep_warmup && in_warmup_window(config, state.step) && state.step > 0 {
+        // Resumed from a checkpoint at a boundary inside the window: it may
+        // be the last one there, so it is the warm-up's end so far.
+        save_checkpoint(
+            &ckpt_root,
+            checkpoint::WARMUP,
+            learner.as_mut(),
+            &mut state,
+            &mix_rng,
+            &action_rng,
+            &config_toml,
+            0.0,
+        )?;
+    }
 
     while state.step < total {
         let ep_seed = derive_seed(config.train.seed, "train-episode", state.episode);
@@ -631,6 +688,24 @@ pub fn train(
             explore_fraction: state.counts.explorer as f64 / state.step.max(1) as f64,
             last_eval_success: state.last_eval_success,
         });
+        if opts.keep_warmup && in_warmup_window(config, state.step) {
+            // Runs forked from it copy the logs up to here.
+            episodes_csv.flush()?;
+            metrics_csv.flush()?;
+            eval_csv.flush()?;
+            tb.flush()
+                .map_err(|e| Error::io("cannot write", tb.path(), e))?;
+            save_checkpoint(
+                &ckpt_root,
+                checkpoint::WARMUP,
+                learner.as_mut(),
+                &mut state,
+                &mix_rng,
+                &action_rng,
+                &config_toml,
+                session.elapsed().as_secs_f64(),
+            )?;
+        }
         if state.step >= state.next_checkpoint && state.step < total {
             while state.next_checkpoint <= state.step {
                 state.next_checkpoint += config.train.checkpoint_every;
@@ -725,6 +800,123 @@ pub fn train(
     )?;
     obs.finish();
     Ok(summary)
+}
+
+/// Whether an episode boundary at `step` may be the last one at or before
+/// the warm-up's end W: it is at most W and within one episode's step cap
+/// of it. Every such boundary overwrites `checkpoints/warmup`, so the last
+/// one stays.
+pub fn in_warmup_window(config: &ExperimentConfig, step: u64) -> bool {
+    let w = config.train.warmup_steps;
+    w > 0
+        && w < config.train.total_steps
+        && step <= w
+        && step + u64::from(config.task.train_task().max_steps) > w
+}
+
+/// File in a forked run's folder naming the checkpoint it started from.
+pub const FORK_FILE: &str = "fork.json";
+
+/// Loads `from` for [`TrainOptions::fork_from`] and checks that forking is
+/// exact: same config but for ε and name, taken within the warm-up.
+fn load_fork(
+    config: &ExperimentConfig,
+    from: &Path,
+    out: &Path,
+) -> Result<checkpoint::Loaded<LoopState>> {
+    let refuse = |message: String| Error::Checkpoint {
+        path: from.to_path_buf(),
+        message,
+    };
+    if !from.join(checkpoint::LOOP_FILE).exists() {
+        return Err(refuse(format!(
+            "is not a checkpoint folder (no {}); pass a run's checkpoints/{} (written with --keep-warmup)",
+            checkpoint::LOOP_FILE,
+            checkpoint::WARMUP
+        )));
+    }
+    let c: checkpoint::Loaded<LoopState> = checkpoint::load(from)?;
+    if c.loop_state.version != LOOP_STATE_VERSION {
+        return Err(refuse(format!(
+            "has loop-state version {}, this build reads {LOOP_STATE_VERSION}",
+            c.loop_state.version
+        )));
+    }
+    let mut theirs = ExperimentConfig::parse(&c.config_toml, &from.join(checkpoint::CONFIG_FILE))
+        .map_err(|e| refuse(format!("holds a config this build cannot read: {e}")))?;
+    theirs.name = config.name.clone();
+    theirs.train.epsilon = config.train.epsilon;
+    let (a, b) = (theirs.to_toml(), config.to_toml());
+    if a != b {
+        let diff = a
+            .lines()
+            .zip(b.lines())
+            .find(|(x, y)| x != y)
+            .map(|(x, y)| format!("`{x}` there, `{y}` here"))
+            .unwrap_or_else(|| "the configs differ in length".into());
+        return Err(refuse(format!(
+            "was written with a config that differs in more than train.epsilon and name ({diff}); a run can only start from the warm-up of its own config"
+        )));
+    }
+    let w = config.train.warmup_steps;
+    if c.loop_state.step > w {
+        return Err(refuse(format!(
+            "was taken at step {}, after the warm-up's {w} steps, where ε already chose actions; use the run's checkpoints/{}",
+            c.loop_state.step,
+            checkpoint::WARMUP
+        )));
+    }
+    if c.loop_state.step >= config.train.total_steps {
+        return Err(refuse(format!(
+            "was taken at step {}, at or beyond this run's total_steps {}",
+            c.loop_state.step, config.train.total_steps
+        )));
+    }
+    let note = serde_json::json!({
+        "from": std::path::absolute(from).unwrap_or_else(|_| from.to_path_buf()),
+        "step": c.loop_state.step,
+        "from_epsilon": c.config_toml.lines().find(|l| l.starts_with("epsilon")).map(str::to_string),
+    });
+    std::fs::create_dir_all(out).map_err(|e| Error::io("cannot create", out, e))?;
+    checkpoint::write_atomic(
+        &out.join(FORK_FILE),
+        &serde_json::to_vec_pretty(&note).expect("a note serialises"),
+    )?;
+    Ok(c)
+}
+
+/// Copies the logs of the run that wrote the fork's checkpoint (its
+/// folder holds `checkpoints/<name>`) into `out`; `CsvLog::open` then cuts
+/// them back to the checkpoint's step, which is returned. TensorBoard files
+/// are copied up to their last whole record (the other run may be writing
+/// them); the session start written after them discards their later events.
+fn copy_fork_logs(c: &checkpoint::Loaded<LoopState>, out: &Path) -> Result<u64> {
+    let Some(run) = c.dir.parent().and_then(Path::parent) else {
+        return Ok(c.loop_state.step);
+    };
+    for f in ["episodes.csv", "metrics.csv", "eval.csv"] {
+        let src = run.join(f);
+        if src.exists() {
+            let bytes = std::fs::read(&src).map_err(|e| Error::io("cannot read", &src, e))?;
+            checkpoint::write_atomic(&out.join(f), &bytes)?;
+        }
+    }
+    let tb = run.join("tb");
+    if let Ok(entries) = std::fs::read_dir(&tb) {
+        let to = out.join("tb");
+        std::fs::create_dir_all(&to).map_err(|e| Error::io("cannot create", &to, e))?;
+        for e in entries.filter_map(|e| e.ok()) {
+            let name = e.file_name();
+            if !name.to_string_lossy().starts_with("events.out.tfevents.") {
+                continue;
+            }
+            let bytes =
+                std::fs::read(e.path()).map_err(|er| Error::io("cannot read", e.path(), er))?;
+            let whole = crate::tfevents::whole_records_len(&bytes);
+            checkpoint::write_atomic(&to.join(&name), &bytes[..whole])?;
+        }
+    }
+    Ok(c.loop_state.step)
 }
 
 fn push_window<T>(v: &mut Vec<T>, x: T, window: usize) {

@@ -41,8 +41,15 @@ fn sweep_runs_skips_finished_runs_and_reports() -> anyhow::Result<()> {
         &parse_eps("0,0.5").unwrap(),
         &parse_seeds("0..2").unwrap(),
         dir,
+        true,
     )?;
     assert_eq!(p.runs.len(), 4);
+    // Each seed's ε = 0.5 run starts from the warm-up of its ε = 0 run.
+    for r in &p.runs {
+        let donor = (r.epsilon == 0.5)
+            .then(|| std::path::PathBuf::from(format!("runs/eps0.00-seed{}", r.seed)));
+        assert_eq!(r.warmup_from, donor, "{r:?}");
+    }
     let reg = Registry::with_builtins();
     let results = run_local(dir, &p, &reg, 2, &|_, _, _, _| {});
     for (r, res) in &results {
@@ -50,9 +57,18 @@ fn sweep_runs_skips_finished_runs_and_reports() -> anyhow::Result<()> {
             .as_ref()
             .map_err(|e| anyhow::anyhow!("{}: {e}", r.dir.display()))?;
         assert_eq!(s.steps, 800);
+        let run = dir.join(&r.dir);
+        if r.epsilon == 0.0 {
+            assert!(run.join("checkpoints/warmup/loop.json").exists(), "{run:?}");
+        } else {
+            let note: serde_json::Value =
+                serde_json::from_slice(&std::fs::read(run.join("fork.json"))?)?;
+            let step = note["step"].as_u64().unwrap();
+            assert!(step <= 200 && step > 200 - 10, "forked at {step}");
+        }
     }
     // Re-planning the same sweep is allowed; running it again skips every run.
-    let p2 = plan(&base, &p.eps, &p.seeds, dir)?;
+    let p2 = plan(&base, &p.eps, &p.seeds, dir, true)?;
     assert_eq!(p2, load_plan(dir)?);
     let t0 = std::time::Instant::now();
     for (_, res) in run_local(dir, &p2, &reg, 1, &|_, _, _, _| {}) {
@@ -130,5 +146,40 @@ fn sweep_runs_skips_finished_runs_and_reports() -> anyhow::Result<()> {
     assert!(m.contains("--resume"));
     let s = std::fs::read_to_string(script)?;
     assert!(s.contains("#SBATCH --array=0-3"));
+    Ok(())
+}
+
+#[test]
+fn a_replanned_sweep_shares_the_warmup_of_a_run_that_can_still_keep_it() -> anyhow::Result<()> {
+    let t = tempfile::tempdir()?;
+    let dir = t.path();
+    let base = ExperimentConfig::parse(BASE, Path::new("<test>"))?;
+    let eps = parse_eps("0,0.5,0.9").unwrap();
+    let p = plan(&base, &eps, &[3], dir, true)?;
+    let first = std::path::PathBuf::from("runs/eps0.00-seed3");
+    assert_eq!(p.runs[0].warmup_from, None);
+    assert!(
+        p.runs[1..]
+            .iter()
+            .all(|r| r.warmup_from.as_ref() == Some(&first))
+    );
+    // ε = 0 was trained on its own, without keeping its warm-up: ε = 0.5,
+    // not yet started, becomes the donor of ε = 0.9.
+    let reg = Registry::with_builtins();
+    let run0 = dir.join(&first);
+    explorllm::train::train(
+        &ExperimentConfig::load(&run0.join("config.toml"))?,
+        &reg,
+        &run0,
+        &explorllm::train::TrainOptions::default(),
+        &mut explorllm::train::Quiet,
+    )?;
+    let p = plan(&base, &eps, &[3], dir, true)?;
+    let second = std::path::PathBuf::from("runs/eps0.50-seed3");
+    let from: Vec<_> = p.runs.iter().map(|r| r.warmup_from.clone()).collect();
+    assert_eq!(from, vec![None, None, Some(second)]);
+    // Without sharing, no run names a donor.
+    let p = plan(&base, &eps, &[3], dir, false)?;
+    assert!(p.runs.iter().all(|r| r.warmup_from.is_none()));
     Ok(())
 }

@@ -199,6 +199,7 @@ fn resume_after_interruption_continues_the_same_run() -> anyhow::Result<()> {
         &TrainOptions {
             resume: false,
             stop_at: Some(1010),
+            ..TrainOptions::default()
         },
         &mut Quiet,
     )?;
@@ -211,7 +212,7 @@ fn resume_after_interruption_continues_the_same_run() -> anyhow::Result<()> {
         &b,
         &TrainOptions {
             resume: true,
-            stop_at: None,
+            ..TrainOptions::default()
         },
         &mut Quiet,
     )?;
@@ -255,11 +256,135 @@ fn resume_after_interruption_continues_the_same_run() -> anyhow::Result<()> {
         &b,
         &TrainOptions {
             resume: true,
-            stop_at: None,
+            ..TrainOptions::default()
         },
         &mut Quiet,
     )?;
     assert_eq!(again.steps, 1500);
+    Ok(())
+}
+
+/// The files of two runs that must be equal, wall times and paths aside.
+fn assert_same_run(a: &Path, b: &Path) {
+    for f in ["episodes.csv", "eval.csv", "checkpoints/final/learner.bin"] {
+        let x = std::fs::read(a.join(f)).unwrap();
+        let y = std::fs::read(b.join(f)).unwrap();
+        assert!(x == y, "{f} differs between {a:?} and {b:?}");
+    }
+    let strip = |p: &Path| -> serde_json::Value {
+        let mut j: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(p.join("final.json")).unwrap()).unwrap();
+        for r in j.as_array_mut().unwrap() {
+            r["wall_s"] = 0.into();
+            r["checkpoint"] = 0.into();
+        }
+        j
+    };
+    assert_eq!(strip(a), strip(b), "final.json differs");
+    let rows = |p: &Path| -> Vec<String> {
+        std::fs::read_to_string(p.join("metrics.csv"))
+            .unwrap()
+            .lines()
+            .filter(|l| !l.contains("steps_per_s"))
+            .map(str::to_string)
+            .collect()
+    };
+    assert_eq!(rows(a), rows(b), "metrics.csv differs");
+}
+
+#[test]
+fn a_run_started_from_another_eps_warmup_is_the_same_run() -> anyhow::Result<()> {
+    let reg = Registry::with_builtins();
+    let t = tempfile::tempdir()?;
+    let straight = t.path().join("eps05");
+    let donor = t.path().join("eps0");
+    let forked = t.path().join("eps05-forked");
+    train(
+        &config(0.5, 1000, 5),
+        &reg,
+        &straight,
+        &TrainOptions::default(),
+        &mut Quiet,
+    )?;
+    let keep = TrainOptions {
+        keep_warmup: true,
+        ..TrainOptions::default()
+    };
+    let d = train(&config(0.0, 1000, 5), &reg, &donor, &keep, &mut Quiet)?;
+    assert_eq!(d.counts.explorer, 0);
+    let warmup = donor.join("checkpoints/warmup");
+    let w: serde_json::Value = serde_json::from_slice(&std::fs::read(warmup.join("loop.json"))?)?;
+    let step = w["step"].as_u64().unwrap();
+    assert!(
+        step <= 300 && step + 10 > 300,
+        "warm-up kept at step {step}"
+    );
+    let f = train(
+        &config(0.5, 1000, 5),
+        &reg,
+        &forked,
+        &TrainOptions {
+            fork_from: Some(warmup.clone()),
+            ..TrainOptions::default()
+        },
+        &mut Quiet,
+    )?;
+    assert!(f.counts.explorer > 0);
+    // Exactly the run trained from step 0 with ε = 0.5, logs included.
+    assert_same_run(&straight, &forked);
+    assert!(forked.join("fork.json").exists());
+    // It did start from the warm-up: the donor's event file is there beside
+    // its own (a restart from step 0 would also have doubled the CSV rows).
+    let names = |p: &Path| -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(p.join("tb"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    };
+    let (own, copied) = (names(&forked), names(&donor));
+    assert_eq!(own.len(), 2, "{own:?}");
+    assert_eq!(own[0], copied[0]);
+
+    // Refused: another seed, and a checkpoint after the warm-up.
+    let e = train(
+        &config(0.5, 1000, 6),
+        &reg,
+        &t.path().join("other-seed"),
+        &TrainOptions {
+            fork_from: Some(warmup.clone()),
+            ..TrainOptions::default()
+        },
+        &mut Quiet,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("differs in more than train.epsilon"), "{e}");
+    let late = t.path().join("late");
+    train(
+        &config(0.0, 1000, 5),
+        &reg,
+        &late,
+        &TrainOptions {
+            stop_at: Some(500),
+            ..TrainOptions::default()
+        },
+        &mut Quiet,
+    )?;
+    let e = train(
+        &config(0.5, 1000, 5),
+        &reg,
+        &t.path().join("from-late"),
+        &TrainOptions {
+            fork_from: explorllm::checkpoint::latest(&late.join("checkpoints")),
+            ..TrainOptions::default()
+        },
+        &mut Quiet,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("after the warm-up"), "{e}");
     Ok(())
 }
 
