@@ -23,8 +23,22 @@ pub const CONFIG_FILE: &str = "config.toml";
 pub const KEEP: usize = 2;
 /// Name of the checkpoint taken at the end of the warm-up (see
 /// `TrainOptions::keep_warmup`): the state at the last episode boundary at
-/// or before step W, from which runs with another ε can start.
+/// or before step W, from which runs with another ε can start. It appears
+/// only once the run has passed W, renamed from [`WARMUP_PENDING`].
 pub const WARMUP: &str = "warmup";
+/// The warm-up checkpoint while the run may still reach another episode
+/// boundary at or before W.
+pub const WARMUP_PENDING: &str = "warmup-pending";
+
+/// Renames the checkpoint `from` under `root` to `to` (replacing it), in
+/// one step as far as readers of `to` can tell.
+pub fn promote(root: &Path, from: &str, to: &str) -> Result<()> {
+    let (src, dst) = (root.join(from), root.join(to));
+    if dst.exists() {
+        std::fs::remove_dir_all(&dst).map_err(|e| Error::io("cannot replace", &dst, e))?;
+    }
+    std::fs::rename(&src, &dst).map_err(|e| Error::io("cannot rename into", &dst, e))
+}
 
 /// Writes `bytes` to `path` through a temporary sibling, fsync and rename.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {

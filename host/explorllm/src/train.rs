@@ -127,8 +127,9 @@ pub struct TrainOptions {
     /// (simulates a kill; used by tests).
     pub stop_at: Option<u64>,
     /// Also keep the state at the end of the warm-up as
-    /// `checkpoints/warmup` (see [`checkpoint::WARMUP`]), for runs that
-    /// start from it with another ε (`fork_from`).
+    /// `checkpoints/warmup` (see [`checkpoint::WARMUP`]; it appears once
+    /// the run has passed W), for runs that start from it with another ε
+    /// (`fork_from`).
     pub keep_warmup: bool,
     /// Start a new run from this checkpoint instead of step 0: the warm-up
     /// of a run that differs from this one in ε (and name) alone, taken at
@@ -425,7 +426,7 @@ pub fn train(
         // be the last one there, so it is the warm-up's end so far.
         save_checkpoint(
             &ckpt_root,
-            checkpoint::WARMUP,
+            checkpoint::WARMUP_PENDING,
             learner.as_mut(),
             &mut state,
             &mix_rng,
@@ -697,7 +698,7 @@ pub fn train(
                 .map_err(|e| Error::io("cannot write", tb.path(), e))?;
             save_checkpoint(
                 &ckpt_root,
-                checkpoint::WARMUP,
+                checkpoint::WARMUP_PENDING,
                 learner.as_mut(),
                 &mut state,
                 &mix_rng,
@@ -705,6 +706,13 @@ pub fn train(
                 &config_toml,
                 session.elapsed().as_secs_f64(),
             )?;
+        } else if opts.keep_warmup
+            && state.step > config.train.warmup_steps
+            && ckpt_root.join(checkpoint::WARMUP_PENDING).exists()
+        {
+            // Past W: the pending one was the last boundary at or before it.
+            // Before any later checkpoint, so a resume never skips this.
+            checkpoint::promote(&ckpt_root, checkpoint::WARMUP_PENDING, checkpoint::WARMUP)?;
         }
         if state.step >= state.next_checkpoint && state.step < total {
             while state.next_checkpoint <= state.step {
@@ -804,8 +812,8 @@ pub fn train(
 
 /// Whether an episode boundary at `step` may be the last one at or before
 /// the warm-up's end W: it is at most W and within one episode's step cap
-/// of it. Every such boundary overwrites `checkpoints/warmup`, so the last
-/// one stays.
+/// of it. Every such boundary overwrites `checkpoints/warmup-pending`, and
+/// the first boundary past W renames it to `checkpoints/warmup`.
 pub fn in_warmup_window(config: &ExperimentConfig, step: u64) -> bool {
     let w = config.train.warmup_steps;
     w > 0

@@ -313,6 +313,7 @@ fn a_run_started_from_another_eps_warmup_is_the_same_run() -> anyhow::Result<()>
     let d = train(&config(0.0, 1000, 5), &reg, &donor, &keep, &mut Quiet)?;
     assert_eq!(d.counts.explorer, 0);
     let warmup = donor.join("checkpoints/warmup");
+    assert!(!donor.join("checkpoints/warmup-pending").exists());
     let w: serde_json::Value = serde_json::from_slice(&std::fs::read(warmup.join("loop.json"))?)?;
     let step = w["step"].as_u64().unwrap();
     assert!(
