@@ -111,35 +111,42 @@ pub fn record(data: &[u8]) -> Vec<u8> {
     out
 }
 
+/// Reads the record that starts at byte `i`: its data and where the next
+/// one starts, or what is wrong with it.
+fn record_at(bytes: &[u8], i: usize) -> Result<(&[u8], usize), String> {
+    if bytes.len() - i < 12 {
+        return Err(format!("truncated record header at byte {i}"));
+    }
+    let len_bytes = &bytes[i..i + 8];
+    let len = u64::from_le_bytes(len_bytes.try_into().expect("8 bytes")) as usize;
+    let crc = u32::from_le_bytes(bytes[i + 8..i + 12].try_into().expect("4 bytes"));
+    if crc != masked_crc(len_bytes) {
+        return Err(format!("bad length CRC at byte {i}"));
+    }
+    let start = i + 12;
+    if bytes.len() - start < len.saturating_add(4) {
+        return Err(format!("truncated record at byte {i}"));
+    }
+    let data = &bytes[start..start + len];
+    let crc = u32::from_le_bytes(
+        bytes[start + len..start + len + 4]
+            .try_into()
+            .expect("4 bytes"),
+    );
+    if crc != masked_crc(data) {
+        return Err(format!("bad data CRC at byte {i}"));
+    }
+    Ok((data, start + len + 4))
+}
+
 /// Splits a file into its records, checking both CRCs.
 pub fn read_records(bytes: &[u8]) -> Result<Vec<Vec<u8>>, String> {
     let mut out = Vec::new();
     let mut i = 0;
     while i < bytes.len() {
-        if bytes.len() - i < 12 {
-            return Err(format!("truncated record header at byte {i}"));
-        }
-        let len_bytes = &bytes[i..i + 8];
-        let len = u64::from_le_bytes(len_bytes.try_into().expect("8 bytes")) as usize;
-        let crc = u32::from_le_bytes(bytes[i + 8..i + 12].try_into().expect("4 bytes"));
-        if crc != masked_crc(len_bytes) {
-            return Err(format!("bad length CRC at byte {i}"));
-        }
-        let start = i + 12;
-        if bytes.len() < start + len + 4 {
-            return Err(format!("truncated record at byte {i}"));
-        }
-        let data = &bytes[start..start + len];
-        let crc = u32::from_le_bytes(
-            bytes[start + len..start + len + 4]
-                .try_into()
-                .expect("4 bytes"),
-        );
-        if crc != masked_crc(data) {
-            return Err(format!("bad data CRC at byte {i}"));
-        }
+        let (data, next) = record_at(bytes, i)?;
         out.push(data.to_vec());
-        i = start + len + 4;
+        i = next;
     }
     Ok(out)
 }
@@ -149,24 +156,8 @@ pub fn read_records(bytes: &[u8]) -> Result<Vec<Vec<u8>>, String> {
 /// of a record).
 pub fn whole_records_len(bytes: &[u8]) -> usize {
     let mut i = 0;
-    while bytes.len() - i >= 12 {
-        let len_bytes = &bytes[i..i + 8];
-        let len = u64::from_le_bytes(len_bytes.try_into().expect("8 bytes")) as usize;
-        let crc = u32::from_le_bytes(bytes[i + 8..i + 12].try_into().expect("4 bytes"));
-        let start = i + 12;
-        if crc != masked_crc(len_bytes) || bytes.len() - start < len.saturating_add(4) {
-            break;
-        }
-        let data = &bytes[start..start + len];
-        let crc = u32::from_le_bytes(
-            bytes[start + len..start + len + 4]
-                .try_into()
-                .expect("4 bytes"),
-        );
-        if crc != masked_crc(data) {
-            break;
-        }
-        i = start + len + 4;
+    while let Ok((_, next)) = record_at(bytes, i) {
+        i = next;
     }
     i
 }

@@ -217,38 +217,9 @@ fn resume_after_interruption_continues_the_same_run() -> anyhow::Result<()> {
         &mut Quiet,
     )?;
     assert_eq!(resumed.steps, 1500);
-    for f in [
-        "episodes.csv",
-        "eval.csv",
-        "final.json",
-        "checkpoints/final/learner.bin",
-    ] {
-        let x = std::fs::read(a.join(f))?;
-        let y = std::fs::read(b.join(f))?;
-        if f == "final.json" {
-            let strip = |v: &[u8]| -> serde_json::Value {
-                let mut j: serde_json::Value = serde_json::from_slice(v).unwrap();
-                for r in j.as_array_mut().unwrap() {
-                    r["wall_s"] = 0.into();
-                    r["checkpoint"] = 0.into();
-                }
-                j
-            };
-            assert_eq!(strip(&x), strip(&y), "{f} differs");
-        } else {
-            assert!(x == y, "{f} differs after resume");
-        }
-    }
-    // metrics.csv: every logged step exactly once, the deterministic values equal.
-    let rows = |p: &Path| -> Vec<String> {
-        std::fs::read_to_string(p.join("metrics.csv"))
-            .unwrap()
-            .lines()
-            .filter(|l| !l.contains("steps_per_s"))
-            .map(str::to_string)
-            .collect()
-    };
-    assert_eq!(rows(&a), rows(&b));
+    // The same files as the run never interrupted; metrics.csv has every
+    // logged step exactly once.
+    assert_same_run(&a, &b);
     // A finished run resumed again is skipped.
     let again = train(
         &cfg,
