@@ -18,7 +18,8 @@
 //! so the table marks it as a lower bound);
 //! *eval AUC* is the mean periodic evaluation success over the run (higher =
 //! faster convergence). Each is aggregated over seeds as mean ± sample std
-//! and as IQM with a 95 % bootstrap interval.
+//! and as IQM with a 95 % bootstrap interval, over finished runs only (the
+//! `seeds` column counts them); the curves include unfinished runs.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -256,6 +257,16 @@ pub fn report(dir: &Path) -> Result<Report> {
     // Table 2.
     let mut table2 = Vec::new();
     for group in by_eps.values() {
+        // Only finished runs: the end-of-run return and the AUC of a run cut
+        // short are not comparable with a whole run's (the curves show them).
+        let group: Vec<&RunData> = group
+            .iter()
+            .copied()
+            .filter(|r| !r.final_eval.is_empty())
+            .collect();
+        let Some(first) = group.first() else {
+            continue;
+        };
         let ret: Vec<f64> = group
             .iter()
             .filter(|r| !r.episodes.is_empty())
@@ -289,7 +300,7 @@ pub fn report(dir: &Path) -> Result<Report> {
             cells.insert("steps to 0.8".to_string(), Summary::of(&to80));
         }
         table2.push(Row {
-            label: eps_label(group[0].epsilon),
+            label: eps_label(first.epsilon),
             cells,
         });
     }
@@ -466,11 +477,15 @@ pub fn markdown(rep: &Report, name: &str) -> String {
         }
         md.push('\n');
     }
-    md.push_str("\n## Table 2: training return and convergence per ε\n\n| Explore ε (%) | training return | IQM [95 % CI] | eval AUC | steps to 0.8 (run length if never reached) |\n|---|---|---|---|---|\n");
+    md.push_str("\n## Table 2: training return and convergence per ε (finished runs)\n\n| Explore ε (%) | seeds | training return | IQM [95 % CI] | eval AUC | steps to 0.8 (run length if never reached) |\n|---|---|---|---|---|---|\n");
     for r in &rep.table2 {
         md.push_str(&format!(
-            "| {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} |\n",
             r.label,
+            r.cells
+                .get("training return")
+                .map(|s| s.n.to_string())
+                .unwrap_or_else(|| "–".into()),
             cell(r, "training return"),
             r.cells
                 .get("training return")

@@ -140,6 +140,13 @@ fn sweep_runs_skips_finished_runs_and_reports() -> anyhow::Result<()> {
         "{md}"
     );
 
+    // A run without its final evaluation (unfinished) is left out of Table 2.
+    std::fs::remove_file(dir.join(&p.runs[0].dir).join("final.json"))?;
+    let rep = explorllm::report::report(dir)?;
+    assert_eq!(rep.runs, (4, 3));
+    assert_eq!(rep.table2[0].cells["training return"].n, 1);
+    assert_eq!(rep.table2[1].cells["training return"].n, 2);
+
     let (manifest, script) = write_slurm(dir, &p, &dir.join("slurm"), "explorllm")?;
     let m = std::fs::read_to_string(manifest)?;
     assert_eq!(m.lines().filter(|l| !l.starts_with('#')).count(), 4);
