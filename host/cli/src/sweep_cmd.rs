@@ -23,13 +23,15 @@ pub struct SweepArgs {
     /// Local worker threads.
     #[arg(long, default_value_t = 1)]
     pub workers: usize,
-    /// Write a Slurm job array and manifest into this folder instead of running.
+    /// Write the Slurm job arrays, manifests and submit.sh into this folder
+    /// instead of running.
     #[arg(long)]
     pub slurm: Option<PathBuf>,
-    /// Train every run's warm-up on its own. By default a local sweep
-    /// trains the warm-up once per seed (the runs of a seed are identical
-    /// up to train.warmup_steps) and starts the seed's other runs from it;
-    /// the results are the same either way. Slurm tasks never share.
+    /// Train every run's warm-up on its own. By default the warm-up is
+    /// trained once per seed (the runs of a seed are identical up to
+    /// train.warmup_steps) and the seed's other runs start from it; the
+    /// results are the same either way. With --slurm, the warm-ups are an
+    /// array of their own that submit.sh submits first.
     #[arg(long)]
     pub no_share_warmup: bool,
 }
@@ -56,10 +58,16 @@ pub fn run(args: SweepArgs) -> anyhow::Result<ExitCode> {
         let bin = std::env::current_exe()
             .map(|p| p.display().to_string())
             .unwrap_or_else(|_| "explorllm".into());
-        let (m, j) = write_slurm(&dir, &p, s, &bin)?;
+        let f = write_slurm(&dir, &p, s, &bin, !args.no_share_warmup)?;
         println!(
             "{}",
-            serde_json::json!({"runs": p.runs.len(), "manifest": m, "script": j, "submit": format!("sbatch {}", j.display())})
+            serde_json::json!({
+                "runs": p.runs.len(),
+                "manifest": f.manifest,
+                "script": f.script,
+                "warmups": f.warmups.as_ref().map(|w| &w.1),
+                "submit": f.submit,
+            })
         );
         return Ok(ExitCode::SUCCESS);
     }

@@ -35,6 +35,11 @@ pub struct TrainArgs {
     /// when --out already holds checkpoints (use --resume for those).
     #[arg(long, value_name = "CHECKPOINT")]
     pub fork_from: Option<PathBuf>,
+    /// With --keep-warmup: stop once checkpoints/warmup is written (the
+    /// first episode boundary past the warm-up), e.g. for a folder that only
+    /// gives its warm-up to other runs. Exits at once when it is there.
+    #[arg(long, requires = "keep_warmup")]
+    pub stop_after_warmup: bool,
     /// Swap one plugin of the config without editing it: `SECTION=SPEC`,
     /// e.g. `--plugin sim=wasm:plugins/target/wasm32-wasip2/release/sim_kinematic.wasm`
     /// (SECTION: sim, detector, eval.detector, policy, algorithm; a relative
@@ -141,6 +146,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
             stop_at: None,
             keep_warmup: args.keep_warmup,
             fork_from: args.fork_from,
+            stop_after_warmup: args.stop_after_warmup,
         },
         &mut Bar(bar),
     )?;

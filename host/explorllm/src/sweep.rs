@@ -9,8 +9,9 @@
 //! applies ε only after the warm-up), so a local sweep trains the warm-up
 //! once per seed: the seed's first run keeps its warm-up checkpoint and the
 //! seed's other runs start from it (`TrainOptions::fork_from`), which saves
-//! W steps of every such run and changes none of their results. Slurm tasks
-//! run independently of each other and train their own warm-ups.
+//! W steps of every such run and changes none of their results. For Slurm
+//! the warm-ups are a job array of their own, one task per seed, which the
+//! runs' array waits for (see [`write_slurm`]).
 
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -226,6 +227,7 @@ pub fn run_one(
             stop_at: None,
             keep_warmup,
             fork_from,
+            stop_after_warmup: false,
         },
         &mut Quiet,
     )
@@ -326,39 +328,34 @@ pub fn run_local(
     v
 }
 
-/// Writes `manifest.tsv` (index, ε, seed, run folder, command) and
-/// `sweep.sbatch` (a Slurm job array running line `$SLURM_ARRAY_TASK_ID`
-/// of the manifest) into `slurm_dir`. `binary` is how a node calls explorllm.
-pub fn write_slurm(
-    dir: &Path,
-    plan: &SweepPlan,
-    slurm_dir: &Path,
-    binary: &str,
-) -> Result<(PathBuf, PathBuf)> {
-    std::fs::create_dir_all(slurm_dir).map_err(|e| Error::io("cannot create", slurm_dir, e))?;
-    let abs = std::fs::canonicalize(dir).map_err(|e| Error::io("cannot resolve", dir, e))?;
-    let mut manifest = String::from("# index\tepsilon\tseed\trun_dir\tcommand\n");
-    for r in &plan.runs {
-        let run_dir = abs.join(&r.dir);
-        manifest.push_str(&format!(
-            "{}\t{}\t{}\t{}\t{binary} train {}/config.toml --out {} --resume --quiet\n",
-            r.index,
-            r.epsilon,
-            r.seed,
-            run_dir.display(),
-            run_dir.display(),
-            run_dir.display()
-        ));
-    }
-    let mpath = slurm_dir.join("manifest.tsv");
-    crate::checkpoint::write_atomic(&mpath, manifest.as_bytes())?;
-    let mabs = std::fs::canonicalize(&mpath).map_err(|e| Error::io("cannot resolve", &mpath, e))?;
-    let script = format!(
+/// What [`write_slurm`] wrote.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SlurmFiles {
+    /// `manifest.tsv`: index, ε, seed, run folder and command of every run.
+    pub manifest: PathBuf,
+    /// `sweep.sbatch`: a job array running line `$SLURM_ARRAY_TASK_ID` of the manifest.
+    pub script: PathBuf,
+    /// `warmups.tsv` and `warmups.sbatch` (one warm-up per seed), when shared.
+    pub warmups: Option<(PathBuf, PathBuf)>,
+    /// `submit.sh`: submits the arrays in order, the runs after the warm-ups.
+    pub submit: PathBuf,
+}
+
+/// A job array over the tab-separated `manifest` (command in column 5).
+fn array_script(
+    job: &str,
+    sweep: &Path,
+    slurm: &Path,
+    manifest: &Path,
+    tasks: usize,
+    about: &str,
+) -> String {
+    format!(
         "#!/bin/bash\n\
-         # Job array for the sweep in {sweep}: one task per line of the manifest.\n\
+         # {about} for the sweep in {sweep}: one task per line of {manifest}.\n\
          # Tasks are idempotent: a finished run is skipped, an interrupted one resumes,\n\
          # so the array (or single tasks of it) can simply be submitted again.\n\
-         #SBATCH --job-name={name}\n\
+         #SBATCH --job-name={job}\n\
          #SBATCH --array=0-{last}\n\
          #SBATCH --cpus-per-task=2\n\
          #SBATCH --mem=8G\n\
@@ -369,17 +366,136 @@ pub fn write_slurm(
          if [ -z \"$line\" ]; then echo \"no task $SLURM_ARRAY_TASK_ID in the manifest\" >&2; exit 1; fi\n\
          echo \"$line\"\n\
          eval \"$line\"\n",
-        sweep = abs.display(),
-        name = plan.name,
-        last = plan.runs.len().saturating_sub(1),
-        slurm = std::fs::canonicalize(slurm_dir)
-            .map_err(|e| Error::io("cannot resolve", slurm_dir, e))?
-            .display(),
-        manifest = mabs.display(),
-    );
+        sweep = sweep.display(),
+        manifest = manifest.display(),
+        slurm = slurm.display(),
+        last = tasks.saturating_sub(1),
+    )
+}
+
+/// Writes the Slurm files of `plan` into `slurm_dir` (see [`SlurmFiles`]);
+/// `binary` is how a node calls explorllm. With `share_warmup` (W > 0 and
+/// more than one ε), a first array trains one warm-up per seed into
+/// `warmups/seed<S>` and stops at W (`--keep-warmup --stop-after-warmup`),
+/// and every run of the second array starts from its seed's warm-up
+/// (`--fork-from`); `submit.sh` makes the second depend on the first.
+pub fn write_slurm(
+    dir: &Path,
+    plan: &SweepPlan,
+    slurm_dir: &Path,
+    binary: &str,
+    share_warmup: bool,
+) -> Result<SlurmFiles> {
+    std::fs::create_dir_all(slurm_dir).map_err(|e| Error::io("cannot create", slurm_dir, e))?;
+    let abs = std::fs::canonicalize(dir).map_err(|e| Error::io("cannot resolve", dir, e))?;
+    let slurm_abs =
+        std::fs::canonicalize(slurm_dir).map_err(|e| Error::io("cannot resolve", slurm_dir, e))?;
+    let warmup_steps = match plan.runs.first() {
+        Some(r) => {
+            ExperimentConfig::load(&abs.join(&r.dir).join("config.toml"))?
+                .train
+                .warmup_steps
+        }
+        None => 0,
+    };
+    let share = share_warmup && warmup_steps > 0 && plan.eps.len() > 1;
+    let header = "# index\tepsilon\tseed\trun_dir\tcommand\n";
+    // One warm-up per seed, trained with the config of the seed's first run.
+    let mut warmup_lines = String::from(header);
+    let mut warmup_of = std::collections::BTreeMap::new();
+    if share {
+        for r in &plan.runs {
+            if warmup_of.contains_key(&r.seed) {
+                continue;
+            }
+            let w = abs.join("warmups").join(format!("seed{}", r.seed));
+            warmup_lines.push_str(&format!(
+                "{}\t{}\t{}\t{}\t{binary} train {}/config.toml --out {} --resume --keep-warmup --stop-after-warmup --quiet\n",
+                warmup_of.len(),
+                r.epsilon,
+                r.seed,
+                w.display(),
+                abs.join(&r.dir).display(),
+                w.display()
+            ));
+            warmup_of.insert(r.seed, w);
+        }
+    }
+    let mut manifest = String::from(header);
+    for r in &plan.runs {
+        let run_dir = abs.join(&r.dir);
+        let fork = warmup_of
+            .get(&r.seed)
+            .map(|w| {
+                format!(
+                    " --fork-from {}/checkpoints/{}",
+                    w.display(),
+                    crate::checkpoint::WARMUP
+                )
+            })
+            .unwrap_or_default();
+        manifest.push_str(&format!(
+            "{}\t{}\t{}\t{}\t{binary} train {}/config.toml --out {} --resume{fork} --quiet\n",
+            r.index,
+            r.epsilon,
+            r.seed,
+            run_dir.display(),
+            run_dir.display(),
+            run_dir.display()
+        ));
+    }
+    let mpath = slurm_dir.join("manifest.tsv");
+    crate::checkpoint::write_atomic(&mpath, manifest.as_bytes())?;
     let spath = slurm_dir.join("sweep.sbatch");
+    let script = array_script(
+        &plan.name,
+        &abs,
+        &slurm_abs,
+        &slurm_abs.join("manifest.tsv"),
+        plan.runs.len(),
+        "Job array",
+    );
     crate::checkpoint::write_atomic(&spath, script.as_bytes())?;
-    Ok((mpath, spath))
+    let mut submit = String::from(
+        "#!/bin/bash\n# Submits the sweep's job arrays in order.\nset -euo pipefail\ncd \"$(dirname \"$0\")\"\n",
+    );
+    let warmups = if share {
+        let wm = slurm_dir.join("warmups.tsv");
+        crate::checkpoint::write_atomic(&wm, warmup_lines.as_bytes())?;
+        let ws = slurm_dir.join("warmups.sbatch");
+        let script = array_script(
+            &format!("{}-warmup", plan.name),
+            &abs,
+            &slurm_abs,
+            &slurm_abs.join("warmups.tsv"),
+            warmup_of.len(),
+            "Warm-ups (one per seed, stopping at W)",
+        );
+        crate::checkpoint::write_atomic(&ws, script.as_bytes())?;
+        submit.push_str(
+            "# The runs start from their seed's warm-up, so they wait for all of them.\n\
+             jid=$(sbatch --parsable warmups.sbatch)\n\
+             sbatch --dependency=afterok:\"${jid%%;*}\" sweep.sbatch\n",
+        );
+        Some((wm, ws))
+    } else {
+        submit.push_str("sbatch sweep.sbatch\n");
+        None
+    };
+    let sub = slurm_dir.join("submit.sh");
+    crate::checkpoint::write_atomic(&sub, submit.as_bytes())?;
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&sub, std::fs::Permissions::from_mode(0o755))
+            .map_err(|e| Error::io("cannot make executable", &sub, e))?;
+    }
+    Ok(SlurmFiles {
+        manifest: mpath,
+        script: spath,
+        warmups,
+        submit: sub,
+    })
 }
 
 #[cfg(test)]

@@ -140,6 +140,11 @@ pub struct TrainOptions {
     /// folder. Ignored when the run already has checkpoints of its own
     /// (they are resumed).
     pub fork_from: Option<PathBuf>,
+    /// With `keep_warmup`: end the call once `checkpoints/warmup` is
+    /// written (at the first episode boundary past W), or at once when it
+    /// already is, reporting the run as interrupted. For a folder whose only
+    /// job is to give its warm-up to other runs (Slurm sweeps).
+    pub stop_after_warmup: bool,
 }
 
 /// The result of a training call.
@@ -265,6 +270,38 @@ pub fn train(
             "{} already holds a run with checkpoints; pass --resume to continue it or choose another --out",
             out.display()
         )));
+    }
+    if opts.stop_after_warmup {
+        if !opts.keep_warmup {
+            return Err(Error::Usage(
+                "stopping after the warm-up needs keeping it too (--keep-warmup)".into(),
+            ));
+        }
+        let w = config.train.warmup_steps;
+        if w == 0 || w >= config.train.total_steps {
+            return Err(Error::Usage(format!(
+                "{} has no warm-up to keep (train.warmup_steps must be above 0 and below total_steps)",
+                out.display()
+            )));
+        }
+        let kept = ckpt_root.join(checkpoint::WARMUP);
+        if kept.join(checkpoint::LOOP_FILE).exists() {
+            obs.message(&format!(
+                "the warm-up is already kept in {}",
+                kept.display()
+            ));
+            let c: checkpoint::Loaded<LoopState> = checkpoint::load(&kept)?;
+            return Ok(TrainSummary {
+                out_dir: out.to_path_buf(),
+                steps: c.loop_state.step,
+                episodes: c.loop_state.episode,
+                updates: c.loop_state.updates,
+                wall_s: c.loop_state.wall_s,
+                counts: c.loop_state.counts,
+                final_eval: vec![],
+                interrupted: true,
+            });
+        }
     }
     let mut learner = build_learner(config, registry)?;
     let fork = match (&previous, &opts.fork_from) {
@@ -713,6 +750,25 @@ pub fn train(
             // Past W: the pending one was the last boundary at or before it.
             // Before any later checkpoint, so a resume never skips this.
             checkpoint::promote(&ckpt_root, checkpoint::WARMUP_PENDING, checkpoint::WARMUP)?;
+            if opts.stop_after_warmup {
+                episodes_csv.flush()?;
+                metrics_csv.flush()?;
+                eval_csv.flush()?;
+                obs.message(&format!(
+                    "warm-up kept in {}; stopping as asked",
+                    ckpt_root.join(checkpoint::WARMUP).display()
+                ));
+                return Ok(TrainSummary {
+                    out_dir: out.to_path_buf(),
+                    steps: state.step,
+                    episodes: state.episode,
+                    updates: state.updates,
+                    wall_s: state.wall_s + session.elapsed().as_secs_f64(),
+                    counts: state.counts,
+                    final_eval: vec![],
+                    interrupted: true,
+                });
+            }
         }
         if state.step >= state.next_checkpoint && state.step < total {
             while state.next_checkpoint <= state.step {

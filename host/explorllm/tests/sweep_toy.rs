@@ -147,12 +147,47 @@ fn sweep_runs_skips_finished_runs_and_reports() -> anyhow::Result<()> {
     assert_eq!(rep.table2[0].cells["training return"].n, 1);
     assert_eq!(rep.table2[1].cells["training return"].n, 2);
 
-    let (manifest, script) = write_slurm(dir, &p, &dir.join("slurm"), "explorllm")?;
-    let m = std::fs::read_to_string(manifest)?;
+    let f = write_slurm(dir, &p, &dir.join("slurm"), "explorllm", false)?;
+    let m = std::fs::read_to_string(&f.manifest)?;
     assert_eq!(m.lines().filter(|l| !l.starts_with('#')).count(), 4);
-    assert!(m.contains("--resume"));
-    let s = std::fs::read_to_string(script)?;
+    assert!(m.contains("--resume") && !m.contains("--fork-from"));
+    let s = std::fs::read_to_string(&f.script)?;
     assert!(s.contains("#SBATCH --array=0-3"));
+    assert!(f.warmups.is_none());
+    assert!(std::fs::read_to_string(&f.submit)?.contains("sbatch sweep.sbatch"));
+    // Shared warm-ups: one task per seed first, then every run forks from its seed's.
+    let f = write_slurm(dir, &p, &dir.join("slurm-shared"), "explorllm", true)?;
+    let (wm, ws) = f.warmups.clone().expect("warm-ups are shared");
+    let w = std::fs::read_to_string(wm)?;
+    let w: Vec<&str> = w.lines().filter(|l| !l.starts_with('#')).collect();
+    assert_eq!(w.len(), 2, "{w:?}");
+    assert!(
+        w.iter()
+            .all(|l| l.contains("--keep-warmup --stop-after-warmup"))
+    );
+    assert!(std::fs::read_to_string(ws)?.contains("#SBATCH --array=0-1"));
+    let m = std::fs::read_to_string(&f.manifest)?;
+    for l in m.lines().filter(|l| !l.starts_with('#')) {
+        let seed = l.split('\t').nth(2).unwrap();
+        assert!(
+            l.contains(&format!("warmups/seed{seed}/checkpoints/warmup")),
+            "{l}"
+        );
+    }
+    let sub = std::fs::read_to_string(&f.submit)?;
+    assert!(sub.contains("--dependency=afterok:"), "{sub}");
+    for script in [&f.script, &f.warmups.as_ref().unwrap().1, &f.submit] {
+        let out = std::process::Command::new("bash")
+            .arg("-n")
+            .arg(script)
+            .output()?;
+        assert!(
+            out.status.success(),
+            "{}: {}",
+            script.display(),
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
     Ok(())
 }
 

@@ -319,6 +319,27 @@ fn a_run_started_from_another_eps_warmup_is_the_same_run() -> anyhow::Result<()>
     assert_eq!(own.len(), 2, "{own:?}");
     assert_eq!(own[0], copied[0]);
 
+    // A folder that only gives its warm-up (the Slurm warm-up task) stops
+    // just past W, skips when asked again, and gives the same start.
+    let giver = t.path().join("warmup-only");
+    let only = TrainOptions {
+        keep_warmup: true,
+        stop_after_warmup: true,
+        ..TrainOptions::default()
+    };
+    let g = train(&config(0.0, 1000, 5), &reg, &giver, &only, &mut Quiet)?;
+    assert!(
+        g.interrupted && g.steps > 300 && g.steps <= 310,
+        "{}",
+        g.steps
+    );
+    let again = train(&config(0.0, 1000, 5), &reg, &giver, &only, &mut Quiet)?;
+    assert!(again.interrupted && again.steps == step);
+    assert_eq!(
+        std::fs::read(giver.join("checkpoints/warmup/learner.bin"))?,
+        std::fs::read(warmup.join("learner.bin"))?
+    );
+
     // Refused: another seed, and a checkpoint after the warm-up.
     let e = train(
         &config(0.5, 1000, 6),
