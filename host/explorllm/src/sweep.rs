@@ -7,8 +7,9 @@
 //!
 //! Runs that differ only in ε are the same run up to step W (Algorithm 1
 //! applies ε only after the warm-up), so a local sweep trains the warm-up
-//! once per seed: the seed's first run keeps its warm-up checkpoint and the
-//! seed's other runs start from it (`TrainOptions::fork_from`), which saves
+//! once per seed: one run of the seed (its donor, see `warmup_donor`) keeps
+//! its warm-up checkpoint and the seed's other runs start from it
+//! (`TrainOptions::fork_from`), which saves
 //! W steps of every such run and changes none of their results. For Slurm
 //! the warm-ups are a job array of their own, one task per seed, which the
 //! runs' array waits for (see [`write_slurm`]).
