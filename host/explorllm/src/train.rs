@@ -168,6 +168,23 @@ pub struct TrainSummary {
     pub interrupted: bool,
 }
 
+impl TrainSummary {
+    /// A call that ended before the run did, at `state`, after `session_s`
+    /// seconds of this session.
+    fn interrupted(out: &Path, state: &LoopState, session_s: f64) -> Self {
+        TrainSummary {
+            out_dir: out.to_path_buf(),
+            steps: state.step,
+            episodes: state.episode,
+            updates: state.updates,
+            wall_s: state.wall_s + session_s,
+            counts: state.counts,
+            final_eval: vec![],
+            interrupted: true,
+        }
+    }
+}
+
 /// Builds an environment for `task` with the detector of `detector`.
 pub fn build_env(
     config: &ExperimentConfig,
@@ -291,16 +308,7 @@ pub fn train(
                 kept.display()
             ));
             let c: checkpoint::Loaded<LoopState> = checkpoint::load(&kept)?;
-            return Ok(TrainSummary {
-                out_dir: out.to_path_buf(),
-                steps: c.loop_state.step,
-                episodes: c.loop_state.episode,
-                updates: c.loop_state.updates,
-                wall_s: c.loop_state.wall_s,
-                counts: c.loop_state.counts,
-                final_eval: vec![],
-                interrupted: true,
-            });
+            return Ok(TrainSummary::interrupted(out, &c.loop_state, 0.0));
         }
     }
     let mut learner = build_learner(config, registry)?;
@@ -617,16 +625,11 @@ pub fn train(
             if opts.stop_at.is_some_and(|s| state.step >= s) {
                 episodes_csv.flush()?;
                 eval_csv.flush()?;
-                return Ok(TrainSummary {
-                    out_dir: out.to_path_buf(),
-                    steps: state.step,
-                    episodes: state.episode,
-                    updates: state.updates,
-                    wall_s: state.wall_s + session.elapsed().as_secs_f64(),
-                    counts: state.counts,
-                    final_eval: vec![],
-                    interrupted: true,
-                });
+                return Ok(TrainSummary::interrupted(
+                    out,
+                    &state,
+                    session.elapsed().as_secs_f64(),
+                ));
             }
             if r.terminated || r.truncated || state.step >= total {
                 break;
@@ -758,16 +761,11 @@ pub fn train(
                     "warm-up kept in {}; stopping as asked",
                     ckpt_root.join(checkpoint::WARMUP).display()
                 ));
-                return Ok(TrainSummary {
-                    out_dir: out.to_path_buf(),
-                    steps: state.step,
-                    episodes: state.episode,
-                    updates: state.updates,
-                    wall_s: state.wall_s + session.elapsed().as_secs_f64(),
-                    counts: state.counts,
-                    final_eval: vec![],
-                    interrupted: true,
-                });
+                return Ok(TrainSummary::interrupted(
+                    out,
+                    &state,
+                    session.elapsed().as_secs_f64(),
+                ));
             }
         }
         if state.step >= state.next_checkpoint && state.step < total {
