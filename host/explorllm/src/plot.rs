@@ -69,12 +69,23 @@ pub fn line_chart(
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 24))
         .margin(16)
+        .margin_right(32)
         .x_label_area_size(48)
         .y_label_area_size(64)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(|e| plot_err(path, e))?;
+    // Steps read better as whole numbers ("35000", not "35000.0").
+    let span = x1 - x0;
+    let x_fmt = move |x: &f64| {
+        if span >= 100.0 {
+            format!("{x:.0}")
+        } else {
+            format!("{x:.2}")
+        }
+    };
     chart
         .configure_mesh()
+        .x_label_formatter(&x_fmt)
         .x_desc(x_label)
         .y_desc(y_label)
         .label_style(("sans-serif", 15))

@@ -4,11 +4,17 @@
 //! Inputs: every run of `sweep.json` (its `config.toml`, `episodes.csv`,
 //! `eval.csv`, `final.json`), and any evaluation reports saved under
 //! `SWEEP_DIR/evals/` (files of JSON lines or arrays of `EvalReport`, as
-//! `explorllm eval --json --save` writes) for the baselines and Table 3.
+//! `explorllm eval --json --save` writes) for the baselines, the agents'
+//! sampled actions, the checkpoint table and Table 3. Table 1 takes a saved
+//! evaluation of one of the sweep's agents only if it is of the run's end.
 //!
 //! Outputs in `SWEEP_DIR/report/`: `report.md`, `report.json`,
-//! `curves_return.png` (training return per ε, mean ± std over seeds) and
-//! `curves_eval_success.png` (periodic evaluation success per ε).
+//! `curves_return.png` (training return per ε, mean ± std over seeds),
+//! `curves_eval_success.png` (periodic evaluation success per ε) and, where
+//! the runs' kept checkpoints were evaluated (`explorllm eval
+//! RUN/checkpoints/step-N --save SWEEP_DIR/evals/checkpoints.jsonl`),
+//! `curves_checkpoint_<setting>.png` (their success per ε, with the run's
+//! final evaluation as the last point).
 //!
 //! Quantities: *training return* of a run is the mean return of its last
 //! `train.window` episodes (paper Table 2 reports the return at the end of
@@ -20,6 +26,19 @@
 //! faster convergence). Each is aggregated over seeds as mean ± sample std
 //! and as IQM with a 95 % bootstrap interval, over finished runs only (the
 //! `seeds` column counts them); the curves include unfinished runs.
+//!
+//! *Checkpoint success* is the finer convergence measure: the periodic
+//! evaluations are short (`[eval].periodic_episodes`, 20 in the paper
+//! configs, a standard error of about 0.1 at success 0.5), while a saved
+//! evaluation of a kept checkpoint has the final evaluation's length. Only
+//! evaluations of the protocol of the run's own final evaluation count: the
+//! agent's mode (not `--stochastic`, not `--critic-grid`), the same detector,
+//! seen colours and letters. They are matched to a run by ε and seed and to
+//! a column by `train_step / train.checkpoint_every` (checkpoints are taken
+//! at the first episode boundary after each multiple; the final evaluation
+//! is the column of `train.total_steps`); one evaluation per
+//! run, setting and column counts, the run's own final evaluation first,
+//! then the saved ones in file order.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -61,6 +80,8 @@ pub struct RunData {
     pub final_eval: Vec<EvalReport>,
     /// Window of the training return.
     pub window: usize,
+    /// Steps between checkpoints (`train.checkpoint_every`).
+    pub checkpoint_every: u64,
 }
 
 fn parse<T: std::str::FromStr>(s: &str, path: &Path) -> Result<T> {
@@ -104,6 +125,7 @@ pub fn load_run(dir: &Path) -> Result<RunData> {
         eval_every: config.eval.every,
         final_eval,
         window: config.train.window,
+        checkpoint_every: config.train.checkpoint_every,
     })
 }
 
@@ -154,6 +176,11 @@ pub struct Report {
     pub table2: Vec<Row>,
     /// Table 3: Socratic Models + ExploRLLM over seen / unseen splits.
     pub table3: Vec<Row>,
+    /// Success of the kept checkpoints per ε (mode, the final evaluation's
+    /// protocol); cells keyed `"<setting> @ <step>"` (e.g. `SH-NO @ 40000`,
+    /// the step being the column's multiple of `train.checkpoint_every`).
+    #[serde(default)]
+    pub checkpoints: Vec<Row>,
 }
 
 fn eps_label(e: f64) -> String {
@@ -226,10 +253,23 @@ pub fn report(dir: &Path) -> Result<Report> {
     let mut methods: BTreeMap<String, Vec<&EvalReport>> = BTreeMap::new();
     // Baselines, and agents evaluated with sampled actions (`eval
     // --stochastic`): the runs' own final evaluations take the mode.
+    // An agent's saved evaluation counts only if it is of the run's end (one
+    // of an earlier checkpoint belongs to the checkpoint table), or of an
+    // agent this sweep does not hold.
+    let at_end = |e: &EvalReport| {
+        let run = runs
+            .iter()
+            .find(|r| e.epsilon == Some(r.epsilon) && e.train_seed == Some(r.seed));
+        match (run, e.train_step) {
+            (Some(r), Some(s)) => s >= r.total,
+            _ => true,
+        }
+    };
     for e in evals.iter().filter(|e| {
         e.colors == "seen"
             && e.letters == "seen"
             && (e.stochastic || !e.method.starts_with("ExploRLLM ("))
+            && at_end(e)
     }) {
         methods.entry(row_label(e)).or_default().push(e);
     }
@@ -342,15 +382,18 @@ pub fn report(dir: &Path) -> Result<Report> {
         });
     }
 
+    let checkpoints = checkpoint_table(&by_eps, &evals);
     let rep = Report {
         runs: (runs.len(), finished),
         table1,
         table2,
         table3,
+        checkpoints,
     };
     let out = dir.join("report");
     std::fs::create_dir_all(&out).map_err(|e| Error::io("cannot create", &out, e))?;
     curves(&by_eps, &out)?;
+    checkpoint_curves(&rep.checkpoints, &out)?;
     crate::checkpoint::write_atomic(
         &out.join("report.json"),
         &serde_json::to_vec_pretty(&rep).expect("a report serialises"),
@@ -360,6 +403,107 @@ pub fn report(dir: &Path) -> Result<Report> {
         markdown(&rep, &plan.name).as_bytes(),
     )?;
     Ok(rep)
+}
+
+/// The settings and steps of a checkpoint-table key (`"SH-NO @ 40000"`).
+fn split_key(key: &str) -> Option<(&str, u64)> {
+    let (s, step) = key.split_once(" @ ")?;
+    Some((s, step.parse().ok()?))
+}
+
+/// Checkpoint success per ε (see the module doc): one row per ε, one cell
+/// per setting and checkpoint column, over the seeds evaluated there.
+pub fn checkpoint_table(by_eps: &BTreeMap<u64, Vec<&RunData>>, evals: &[EvalReport]) -> Vec<Row> {
+    let mut rows = Vec::new();
+    for group in by_eps.values() {
+        let mut per_cell: BTreeMap<(String, u64), Vec<f64>> = BTreeMap::new();
+        for run in group {
+            // The protocol is the run's own final evaluation's.
+            let Some(detector) = run.final_eval.first().map(|e| e.detector.clone()) else {
+                continue;
+            };
+            let every = run.checkpoint_every.max(1);
+            let own = evals.iter().filter(|e| {
+                e.mode == crate::eval::Method::Agent
+                    && !e.stochastic
+                    && e.critic_grid.is_none()
+                    && e.detector == detector
+                    && e.epsilon == Some(run.epsilon)
+                    && e.train_seed == Some(run.seed)
+            });
+            let mut seen = std::collections::BTreeSet::new();
+            for e in run.final_eval.iter().chain(own) {
+                let Some(step) = e.train_step else { continue };
+                if e.colors != "seen" || e.letters != "seen" {
+                    continue;
+                }
+                // The final evaluation is a column of its own (the run's
+                // length need not be a multiple of the interval).
+                let col = if step >= run.total {
+                    run.total
+                } else {
+                    (step / every) * every
+                };
+                let key = (setting(e), col);
+                if seen.insert(key.clone()) {
+                    per_cell.entry(key).or_default().push(e.success_rate);
+                }
+            }
+        }
+        // Only the final column: no checkpoint was evaluated; no table.
+        if per_cell
+            .keys()
+            .map(|k| k.1)
+            .collect::<std::collections::BTreeSet<_>>()
+            .len()
+            < 2
+        {
+            continue;
+        }
+        rows.push(Row {
+            label: eps_label(group[0].epsilon),
+            cells: per_cell
+                .into_iter()
+                .map(|((s, step), v)| (format!("{s} @ {step}"), Summary::of(&v)))
+                .collect(),
+        });
+    }
+    rows
+}
+
+fn checkpoint_curves(rows: &[Row], out: &Path) -> Result<()> {
+    for s in SETTINGS {
+        let series: Vec<Series> = rows
+            .iter()
+            .filter_map(|r| {
+                let pts: Vec<(f64, &Summary)> = r
+                    .cells
+                    .iter()
+                    .filter_map(|(k, v)| split_key(k).filter(|k| k.0 == s).map(|k| (k.1 as f64, v)))
+                    .collect();
+                (!pts.is_empty()).then(|| Series {
+                    name: format!("ε = {}", r.label.parse::<f64>().unwrap_or(0.0) / 100.0),
+                    points: pts.iter().map(|&(x, v)| (x, v.mean)).collect(),
+                    band: Some(
+                        pts.iter()
+                            .map(|&(x, v)| (x, v.mean - v.std, v.mean + v.std))
+                            .collect(),
+                    ),
+                })
+            })
+            .collect();
+        if series.is_empty() {
+            continue;
+        }
+        line_chart(
+            &out.join(format!("curves_checkpoint_{}.png", s.to_lowercase())),
+            &format!("{s} success of the kept checkpoints per ε (mean ± std over seeds)"),
+            "environment steps",
+            "success rate",
+            &series,
+        )?;
+    }
+    Ok(())
 }
 
 /// The periodic-evaluation curve of a group of runs (one ε, several seeds):
@@ -507,6 +651,42 @@ pub fn markdown(rep: &Report, name: &str) -> String {
             cell(r, "Unseen Color"),
             cell(r, "Unseen Letters")
         ));
+    }
+    if !rep.checkpoints.is_empty() {
+        md.push_str("\n## Success of the kept checkpoints (the final evaluation's protocol)\n\nMean ± sample std over the seeds evaluated there (n); the last column is the runs' final evaluation.\n");
+        for s in SETTINGS {
+            let steps: std::collections::BTreeSet<u64> = rep
+                .checkpoints
+                .iter()
+                .flat_map(|r| r.cells.keys().filter_map(|k| split_key(k)))
+                .filter(|k| k.0 == s)
+                .map(|k| k.1)
+                .collect();
+            if steps.is_empty() {
+                continue;
+            }
+            md.push_str(&format!("\n{s}:\n\n| Explore ε (%) |"));
+            for st in &steps {
+                md.push_str(&format!(" {st} |"));
+            }
+            md.push_str(&format!("\n|---|{}\n", "---|".repeat(steps.len())));
+            for r in &rep.checkpoints {
+                md.push_str(&format!("| {} |", r.label));
+                for st in &steps {
+                    let c = r
+                        .cells
+                        .get(&format!("{s} @ {st}"))
+                        .map(|v| format!("{} (n = {})", v.mean_std(), v.n))
+                        .unwrap_or_else(|| "–".into());
+                    md.push_str(&format!(" {c} |"));
+                }
+                md.push('\n');
+            }
+            md.push_str(&format!(
+                "\n![{s} checkpoints](curves_checkpoint_{}.png)\n",
+                s.to_lowercase()
+            ));
+        }
     }
     md.push_str("\n## Curves\n\n![training return](curves_return.png)\n\n![evaluation success](curves_eval_success.png)\n");
     md

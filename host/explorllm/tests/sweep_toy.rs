@@ -98,8 +98,78 @@ fn sweep_runs_skips_finished_runs_and_reports() -> anyhow::Result<()> {
         serde_json::to_string(&mode)? + "\n" + &serde_json::to_string(&sampled)? + "\n",
     )?;
 
+    // The kept checkpoints of the ε = 0.5 seed-0 run, evaluated as `explorllm
+    // eval RUN/checkpoints/step-N --save SWEEP/evals/checkpoints.jsonl` would;
+    // a sampled evaluation of one is another protocol and must not count.
+    let run05 = p
+        .runs
+        .iter()
+        .find(|r| r.epsilon == 0.5 && r.seed == 0)
+        .unwrap();
+    let mut ckpts: Vec<_> = std::fs::read_dir(dir.join(&run05.dir).join("checkpoints"))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.file_name()
+                .unwrap()
+                .to_string_lossy()
+                .starts_with("step-")
+        })
+        .collect();
+    ckpts.sort();
+    assert!(ckpts.len() >= 2, "{ckpts:?}");
+    let mut req = explorllm::eval::EvalRequest {
+        method: explorllm::eval::Method::Agent,
+        task: explorllm::config::TaskName::Sh,
+        init: explorllm::config::InitName::No,
+        colors: explorllm::config::SplitName::Seen,
+        letters: explorllm::config::SplitName::Seen,
+        episodes: 10,
+        detector: explorllm::eval::DetectorChoice::Gt,
+        seed: 0,
+        max_steps: None,
+        stochastic: false,
+        critic_grid: None,
+    };
+    let mut lines = String::new();
+    let mut expected = Vec::new();
+    for c in &ckpts {
+        let e =
+            explorllm::eval::eval_request(explorllm::eval::EvalSource::Checkpoint(c), &reg, &req)?;
+        let step = e.train_step.unwrap();
+        assert!(step < 800, "{step}");
+        expected.push(((step / 300) * 300, e.success_rate));
+        lines += &(serde_json::to_string(&e)? + "\n");
+    }
+    req.stochastic = true;
+    let mut e = explorllm::eval::eval_request(
+        explorllm::eval::EvalSource::Checkpoint(&ckpts[0]),
+        &reg,
+        &req,
+    )?;
+    e.success_rate = -1.0;
+    lines += &(serde_json::to_string(&e)? + "\n");
+    std::fs::write(dir.join("evals/checkpoints.jsonl"), lines)?;
+
     let rep = explorllm::report::report(dir)?;
     assert_eq!(rep.runs, (4, 4));
+    // Checkpoint success: only ε = 0.5 has evaluated checkpoints. Each
+    // checkpoint is a column of its own, seed 0's value alone; the final
+    // column holds both seeds' final evaluations.
+    assert_eq!(rep.checkpoints.len(), 1, "{:?}", rep.checkpoints);
+    let row = &rep.checkpoints[0];
+    assert_eq!(row.label, "50");
+    for (col, v) in &expected {
+        let c = &row.cells[&format!("SH-NO @ {col}")];
+        assert_eq!((c.n, c.mean), (1, *v), "{col}: {c:?}");
+    }
+    assert_eq!(row.cells["SH-NO @ 800"].n, 2);
+    assert_eq!(row.cells["SH-AO @ 800"].n, 2);
+    assert_eq!(
+        row.cells.len(),
+        expected.len() + 2,
+        "{:?}",
+        row.cells.keys()
+    );
     // The evaluation curve pairs the seeds' k-th evaluations even where they
     // fell on different steps (each waits for an episode boundary).
     for eps in [0.0, 0.5] {
@@ -131,12 +201,15 @@ fn sweep_runs_skips_finished_runs_and_reports() -> anyhow::Result<()> {
         "report.json",
         "curves_return.png",
         "curves_eval_success.png",
+        "curves_checkpoint_sh-no.png",
     ] {
         assert!(dir.join("report").join(f).exists(), "{f}");
     }
     let md = std::fs::read_to_string(dir.join("report/report.md"))?;
     assert!(
-        md.contains("ExploRLLM (50%)") && md.contains("| CaP |"),
+        md.contains("ExploRLLM (50%)")
+            && md.contains("| CaP |")
+            && md.contains("Success of the kept checkpoints"),
         "{md}"
     );
 
