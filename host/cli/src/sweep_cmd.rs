@@ -34,6 +34,12 @@ pub struct SweepArgs {
     /// array of their own that submit.sh submits first.
     #[arg(long)]
     pub no_share_warmup: bool,
+    /// Periodic checkpoints each run keeps (`train --keep-checkpoints`;
+    /// 0 = all, default 2). Evaluating them afterwards gives the report's
+    /// checkpoint table; each holds the replay buffer (about 0.9 GB at the
+    /// paper's 45 000 transitions).
+    #[arg(long, value_name = "N")]
+    pub keep_checkpoints: Option<usize>,
 }
 
 /// Runs `explorllm sweep`.
@@ -53,7 +59,8 @@ pub fn run(args: SweepArgs) -> anyhow::Result<ExitCode> {
         &Registry::with_builtins(),
         &explorllm::preflight::training_slots(&widest),
     )?;
-    let p = plan(&base, &eps, &seeds, &dir, !args.no_share_warmup)?;
+    let mut p = plan(&base, &eps, &seeds, &dir, !args.no_share_warmup)?;
+    p.keep_checkpoints = args.keep_checkpoints;
     if let Some(s) = &args.slurm {
         let bin = std::env::current_exe()
             .map(|p| p.display().to_string())

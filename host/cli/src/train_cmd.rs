@@ -40,6 +40,13 @@ pub struct TrainArgs {
     /// gives its warm-up to other runs. Exits at once when it is there.
     #[arg(long, requires = "keep_warmup")]
     pub stop_after_warmup: bool,
+    /// Periodic checkpoints to keep, newest first (0 = all). Each holds the
+    /// replay buffer (about 0.9 GB at the paper's 45 000 transitions). Kept
+    /// ones can be evaluated afterwards (`explorllm eval
+    /// RUN/checkpoints/step-N --save SWEEP/evals/checkpoints.jsonl`) for the
+    /// report's checkpoint table. May change between sessions of a run.
+    #[arg(long, value_name = "N", default_value_t = explorllm::checkpoint::KEEP)]
+    pub keep_checkpoints: usize,
     /// Swap one plugin of the config without editing it: `SECTION=SPEC`,
     /// e.g. `--plugin sim=wasm:plugins/target/wasm32-wasip2/release/sim_kinematic.wasm`
     /// (SECTION: sim, detector, eval.detector, policy, algorithm; a relative
@@ -147,6 +154,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
             keep_warmup: args.keep_warmup,
             fork_from: args.fork_from,
             stop_after_warmup: args.stop_after_warmup,
+            keep_checkpoints: Some(args.keep_checkpoints),
         },
         &mut Bar(bar),
     )?;

@@ -19,7 +19,8 @@ pub const LEARNER_FILE: &str = "learner.bin";
 pub const LOOP_FILE: &str = "loop.json";
 /// File of the config inside a checkpoint.
 pub const CONFIG_FILE: &str = "config.toml";
-/// Periodic checkpoints kept besides `final` and `warmup` (older ones are deleted).
+/// Periodic checkpoints kept besides `final` and `warmup` by default (older
+/// ones are deleted; `train --keep-checkpoints` sets another number).
 pub const KEEP: usize = 2;
 /// Name of the checkpoint taken at the end of the warm-up (see
 /// `TrainOptions::keep_warmup`): the state at the last episode boundary at
@@ -80,14 +81,16 @@ fn fault_pause() {
 }
 
 /// Writes a checkpoint named `name` under `root` (e.g. `run/checkpoints`).
-/// A periodic one (named by [`step_name`]) becomes `latest` and old periodic
-/// ones are pruned; `final` and [`WARMUP`] are kept beside them.
+/// A periodic one (named by [`step_name`]) becomes `latest`, and periodic
+/// ones beyond the newest `keep` are pruned (`keep = 0` keeps them all);
+/// `final` and [`WARMUP`] are kept beside them.
 pub fn save<L: Serialize>(
     root: &Path,
     name: &str,
     learner: &[u8],
     loop_state: &L,
     config_toml: &str,
+    keep: usize,
 ) -> Result<PathBuf> {
     std::fs::create_dir_all(root).map_err(|e| Error::io("cannot create", root, e))?;
     let dir = root.join(name);
@@ -109,12 +112,15 @@ pub fn save<L: Serialize>(
     std::fs::rename(&tmp, &dir).map_err(|e| Error::io("cannot rename into", &dir, e))?;
     if name.starts_with("step-") {
         write_atomic(&root.join("latest"), name.as_bytes())?;
-        prune(root)?;
+        prune(root, keep)?;
     }
     Ok(dir)
 }
 
-fn prune(root: &Path) -> Result<()> {
+fn prune(root: &Path, keep: usize) -> Result<()> {
+    if keep == 0 {
+        return Ok(());
+    }
     let mut steps: Vec<String> = std::fs::read_dir(root)
         .map_err(|e| Error::io("cannot list", root, e))?
         .filter_map(|e| e.ok())
@@ -122,8 +128,8 @@ fn prune(root: &Path) -> Result<()> {
         .filter(|n| n.starts_with("step-"))
         .collect();
     steps.sort();
-    if steps.len() > KEEP {
-        for n in &steps[..steps.len() - KEEP] {
+    if steps.len() > keep {
+        for n in &steps[..steps.len() - keep] {
             let p = root.join(n);
             std::fs::remove_dir_all(&p).map_err(|e| Error::io("cannot remove", &p, e))?;
         }
@@ -201,7 +207,7 @@ mod tests {
         let t = tempfile::tempdir().unwrap();
         let root = t.path().join("checkpoints");
         for s in [10u64, 20, 30] {
-            save(&root, &step_name(s), &[s as u8], &s, "name = 'x'").unwrap();
+            save(&root, &step_name(s), &[s as u8], &s, "name = 'x'", KEEP).unwrap();
         }
         let l = latest(&root).unwrap();
         assert!(l.ends_with(step_name(30)));
@@ -212,15 +218,40 @@ mod tests {
             "old checkpoints are pruned"
         );
         assert_eq!(resolve(t.path()).unwrap(), l);
-        save(&root, WARMUP, &[2], &2u64, "").unwrap();
+        save(&root, WARMUP, &[2], &2u64, "", KEEP).unwrap();
         assert!(
             latest(&root).unwrap().ends_with(step_name(30)),
             "warmup is not latest"
         );
-        save(&root, &step_name(40), &[40], &40u64, "").unwrap();
+        save(&root, &step_name(40), &[40], &40u64, "", KEEP).unwrap();
         assert!(root.join(WARMUP).exists(), "warmup is never pruned");
-        save(&root, "final", &[1], &1u64, "").unwrap();
+        save(&root, "final", &[1], &1u64, "", KEEP).unwrap();
         assert!(resolve(t.path()).unwrap().ends_with("final"));
         assert!(resolve(&t.path().join("nope")).is_err());
+    }
+
+    #[test]
+    fn keep_sets_how_many_periodic_checkpoints_stay() {
+        let t = tempfile::tempdir().unwrap();
+        let count = |root: &Path| {
+            std::fs::read_dir(root)
+                .unwrap()
+                .filter(|e| {
+                    e.as_ref()
+                        .unwrap()
+                        .file_name()
+                        .to_string_lossy()
+                        .starts_with("step-")
+                })
+                .count()
+        };
+        for (keep, left) in [(0, 5), (1, 1), (3, 3)] {
+            let root = t.path().join(format!("keep{keep}"));
+            for s in 1..=5u64 {
+                save(&root, &step_name(s), &[s as u8], &s, "", keep).unwrap();
+            }
+            assert_eq!(count(&root), left, "keep = {keep}");
+            assert!(latest(&root).unwrap().ends_with(step_name(5)));
+        }
     }
 }

@@ -53,6 +53,11 @@ pub struct SweepPlan {
     pub seeds: Vec<u64>,
     /// The runs, ε-major.
     pub runs: Vec<RunSpec>,
+    /// Periodic checkpoints each run keeps (`train --keep-checkpoints`;
+    /// `None` = [`crate::checkpoint::KEEP`]). A storage choice of this
+    /// invocation, not part of the plan: not saved in `sweep.json`.
+    #[serde(skip)]
+    pub keep_checkpoints: Option<usize>,
 }
 
 /// Parses `0,0.1,0.5`.
@@ -150,6 +155,7 @@ pub fn plan(
         eps: eps.to_vec(),
         seeds: seeds.to_vec(),
         runs,
+        keep_checkpoints: None,
     };
     let json = serde_json::to_vec_pretty(&p).expect("a plan serialises");
     crate::checkpoint::write_atomic(&dir.join("sweep.json"), &json)?;
@@ -229,6 +235,7 @@ pub fn run_one(
             keep_warmup,
             fork_from,
             stop_after_warmup: false,
+            keep_checkpoints: plan.keep_checkpoints,
         },
         &mut Quiet,
     )
@@ -435,8 +442,12 @@ pub fn write_slurm(
                 )
             })
             .unwrap_or_default();
+        let keep = plan
+            .keep_checkpoints
+            .map(|k| format!(" --keep-checkpoints {k}"))
+            .unwrap_or_default();
         manifest.push_str(&format!(
-            "{}\t{}\t{}\t{}\t{binary} train {}/config.toml --out {} --resume{fork} --quiet\n",
+            "{}\t{}\t{}\t{}\t{binary} train {}/config.toml --out {} --resume{fork}{keep} --quiet\n",
             r.index,
             r.epsilon,
             r.seed,

@@ -145,6 +145,12 @@ pub struct TrainOptions {
     /// already is, reporting the run as interrupted. For a folder whose only
     /// job is to give its warm-up to other runs (Slurm sweeps).
     pub stop_after_warmup: bool,
+    /// Periodic checkpoints to keep (0 = all; `None` = [`checkpoint::KEEP`]).
+    /// Each holds the replay buffer (about 0.9 GB at the paper's 45 000
+    /// transitions); kept ones can be evaluated later (`explorllm eval
+    /// RUN/checkpoints/step-N`) for a convergence curve finer than the
+    /// periodic evaluations. Not part of the run: a resumed run may change it.
+    pub keep_checkpoints: Option<usize>,
 }
 
 /// The result of a training call.
@@ -319,7 +325,14 @@ pub fn train(
     let mut state = match (&previous, opts.resume) {
         (Some(dir), true) => {
             let c: checkpoint::Loaded<LoopState> = checkpoint::load(dir)?;
-            if c.config_toml != config_toml {
+            // Compared as this build reads it: a checkpoint written by a
+            // build that lacked a key added since (with its default) still
+            // resumes; a value that differs does not.
+            let theirs =
+                ExperimentConfig::parse(&c.config_toml, &dir.join(checkpoint::CONFIG_FILE))
+                    .map(|t| t.to_toml())
+                    .unwrap_or_else(|_| c.config_toml.clone());
+            if theirs != config_toml {
                 return Err(Error::Checkpoint {
                     path: dir.clone(),
                     message: "was written with another config; resume with the run's own config.toml (in the --out folder)".into(),
@@ -464,6 +477,7 @@ pub fn train(
     let mut eval_env: Option<Env> = None;
     let total = config.train.total_steps;
     let session_start_step = state.step;
+    let keep = opts.keep_checkpoints.unwrap_or(checkpoint::KEEP);
     obs.start(state.step, total);
     let window = config.train.window;
     if opts.keep_warmup && in_warmup_window(config, state.step) && state.step > 0 {
@@ -478,6 +492,7 @@ pub fn train(
             &action_rng,
             &config_toml,
             0.0,
+            keep,
         )?;
     }
 
@@ -745,6 +760,7 @@ pub fn train(
                 &action_rng,
                 &config_toml,
                 session.elapsed().as_secs_f64(),
+                keep,
             )?;
         } else if opts.keep_warmup
             && state.step > config.train.warmup_steps
@@ -783,6 +799,7 @@ pub fn train(
                 &action_rng,
                 &config_toml,
                 session.elapsed().as_secs_f64(),
+                keep,
             )?;
         }
     }
@@ -797,6 +814,7 @@ pub fn train(
         &action_rng,
         &config_toml,
         session.elapsed().as_secs_f64(),
+        keep,
     )?;
 
     // Final evaluation: the training task in every configured init, 50 episodes.
@@ -999,6 +1017,7 @@ fn save_checkpoint(
     action_rng: &rand_chacha::ChaCha8Rng,
     config_toml: &str,
     session_s: f64,
+    keep: usize,
 ) -> Result<()> {
     let bytes = learner
         .save_state()
@@ -1007,7 +1026,7 @@ fn save_checkpoint(
     state.action_rng = SavedRng::save(action_rng);
     let mut saved = state.clone();
     saved.wall_s += session_s;
-    checkpoint::save(root, name, &bytes, &saved, config_toml)?;
+    checkpoint::save(root, name, &bytes, &saved, config_toml, keep)?;
     if name == "final" {
         state.wall_s = saved.wall_s;
     }

@@ -14,7 +14,7 @@ total_steps = 800
 warmup_steps = 200
 epsilon = 0.2
 log_every = 100
-checkpoint_every = 300
+checkpoint_every = 200
 window = 30
 [eval]
 every = 200
@@ -51,6 +51,10 @@ fn sweep_runs_skips_finished_runs_and_reports() -> anyhow::Result<()> {
         assert_eq!(r.warmup_from, donor, "{r:?}");
     }
     let reg = Registry::with_builtins();
+    // Every periodic checkpoint kept (`sweep --keep-checkpoints 0`): three
+    // per run, one more than the default keeps.
+    let mut p = p;
+    p.keep_checkpoints = Some(0);
     let results = run_local(dir, &p, &reg, 2, &|_, _, _, _| {});
     for (r, res) in &results {
         let s = res
@@ -58,6 +62,13 @@ fn sweep_runs_skips_finished_runs_and_reports() -> anyhow::Result<()> {
             .map_err(|e| anyhow::anyhow!("{}: {e}", r.dir.display()))?;
         assert_eq!(s.steps, 800);
         let run = dir.join(&r.dir);
+        let steps = std::fs::read_dir(run.join("checkpoints"))?
+            .filter(|e| {
+                e.as_ref()
+                    .is_ok_and(|e| e.file_name().to_string_lossy().starts_with("step-"))
+            })
+            .count();
+        assert_eq!(steps, 3, "{run:?}");
         if r.epsilon == 0.0 {
             assert!(run.join("checkpoints/warmup/loop.json").exists(), "{run:?}");
         } else {
@@ -137,7 +148,7 @@ fn sweep_runs_skips_finished_runs_and_reports() -> anyhow::Result<()> {
             explorllm::eval::eval_request(explorllm::eval::EvalSource::Checkpoint(c), &reg, &req)?;
         let step = e.train_step.unwrap();
         assert!(step < 800, "{step}");
-        expected.push(((step / 300) * 300, e.success_rate));
+        expected.push(((step / 200) * 200, e.success_rate));
         lines += &(serde_json::to_string(&e)? + "\n");
     }
     req.stochastic = true;
@@ -224,6 +235,12 @@ fn sweep_runs_skips_finished_runs_and_reports() -> anyhow::Result<()> {
     let m = std::fs::read_to_string(&f.manifest)?;
     assert_eq!(m.lines().filter(|l| !l.starts_with('#')).count(), 4);
     assert!(m.contains("--resume") && !m.contains("--fork-from"));
+    assert!(
+        m.lines()
+            .filter(|l| !l.starts_with('#'))
+            .all(|l| l.contains(" --keep-checkpoints 0 ")),
+        "{m}"
+    );
     let s = std::fs::read_to_string(&f.script)?;
     assert!(s.contains("#SBATCH --array=0-3"));
     assert!(f.warmups.is_none());

@@ -206,6 +206,39 @@ fn resume_after_interruption_continues_the_same_run() -> anyhow::Result<()> {
     assert!(stopped.interrupted);
     // Without --resume an existing run is refused.
     assert!(train(&cfg, &reg, &b, &TrainOptions::default(), &mut Quiet).is_err());
+    // The checkpoint's config as an older build, without a key added since,
+    // would have written it: the same run, so it resumes. (Its value here is
+    // the default.)
+    let latest = explorllm::checkpoint::latest(&b.join("checkpoints")).unwrap();
+    let stored = latest.join(explorllm::checkpoint::CONFIG_FILE);
+    let text = std::fs::read_to_string(&stored)?;
+    assert!(text.contains("\nlearning_starts = 100\n"), "{text}");
+    std::fs::write(
+        &stored,
+        format!(
+            "# written by an older build\n{}",
+            text.replace("\nlearning_starts = 100\n", "\n")
+        ),
+    )?;
+    // One with another value is another run and is refused.
+    let mut other = cfg.clone();
+    other.train.learning_starts = 101;
+    let refused = train(
+        &other,
+        &reg,
+        &b,
+        &TrainOptions {
+            resume: true,
+            ..TrainOptions::default()
+        },
+        &mut Quiet,
+    );
+    assert!(
+        refused
+            .as_ref()
+            .is_err_and(|e| e.to_string().contains("another config")),
+        "{refused:?}"
+    );
     let resumed = train(
         &cfg,
         &reg,
