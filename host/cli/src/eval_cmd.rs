@@ -1,7 +1,11 @@
-//! `explorllm eval CHECKPOINT ...`: the agent or a baseline, one JSON line last.
+//! `explorllm eval CHECKPOINT... ...`: the agent or a baseline, one JSON
+//! line per checkpoint, in the order given (the last line is the last
+//! checkpoint's).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
+
+use anyhow::Context;
 
 use explorllm::Registry;
 use explorllm::config::{InitName, SplitName, TaskName};
@@ -10,8 +14,11 @@ use explorllm::eval::{DetectorChoice, EvalRequest, EvalSource, Method, eval_requ
 /// Arguments of `explorllm eval`.
 #[derive(clap::Args, Debug)]
 pub struct EvalArgs {
-    /// A run folder or checkpoint folder; for `--mode cap`, a config file works too.
-    pub checkpoint: PathBuf,
+    /// A run folder or checkpoint folder; for `--mode cap`, a config file
+    /// works too. Several are evaluated in turn, e.g. every kept checkpoint
+    /// of a sweep: `sweep/runs/*/checkpoints/step-*`.
+    #[arg(required = true, num_args = 1..)]
+    pub checkpoint: Vec<PathBuf>,
     /// agent | cap | socratic | inner-monologue.
     #[arg(long, default_value = "agent", value_parser = Method::parse)]
     pub mode: Method,
@@ -50,9 +57,11 @@ pub struct EvalArgs {
     #[arg(long, value_name = "N")]
     pub critic_grid: Option<u32>,
     /// Print the JSON line (always printed last; this flag drops the table).
+    /// With several checkpoints, one line each.
     #[arg(long)]
     pub json: bool,
-    /// Also append the JSON line to this file (e.g. SWEEP/evals/cap.jsonl for `report`).
+    /// Also append the JSON line(s) to this file (e.g. SWEEP/evals/cap.jsonl
+    /// for `report`; SWEEP/evals/checkpoints.jsonl for its checkpoint table).
     #[arg(long)]
     pub save: Option<PathBuf>,
 }
@@ -101,27 +110,31 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
         stochastic: args.stochastic,
         critic_grid: args.critic_grid,
     };
-    let source = if args.checkpoint.extension().is_some_and(|e| e == "toml") {
-        EvalSource::Config(&args.checkpoint)
-    } else {
-        EvalSource::Checkpoint(&args.checkpoint)
-    };
-    let rep = eval_request(source, &Registry::with_builtins(), &req)?;
-    if !args.json {
-        print!("{}", rep.markdown());
-    }
-    let line = serde_json::to_string(&rep)?;
-    if let Some(p) = &args.save {
-        use std::io::Write;
-        if let Some(d) = p.parent() {
-            std::fs::create_dir_all(d)?;
+    let registry = Registry::with_builtins();
+    for path in &args.checkpoint {
+        let source = if path.extension().is_some_and(|e| e == "toml") {
+            EvalSource::Config(path)
+        } else {
+            EvalSource::Checkpoint(path)
+        };
+        let rep = eval_request(source, &registry, &req)
+            .with_context(|| format!("evaluating {}", path.display()))?;
+        if !args.json {
+            print!("{}", rep.markdown());
         }
-        let mut f = std::fs::OpenOptions::new()
-            .create(true)
-            .append(true)
-            .open(p)?;
-        writeln!(f, "{line}")?;
+        let line = serde_json::to_string(&rep)?;
+        if let Some(p) = &args.save {
+            use std::io::Write;
+            if let Some(d) = p.parent() {
+                std::fs::create_dir_all(d)?;
+            }
+            let mut f = std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(p)?;
+            writeln!(f, "{line}")?;
+        }
+        println!("{line}");
     }
-    println!("{line}");
     Ok(ExitCode::SUCCESS)
 }

@@ -141,6 +141,48 @@ fn quick_example_generates_trains_and_evaluates() {
     let rate = agent["success_rate"].as_f64().unwrap();
     assert!((0.0..=1.0).contains(&rate));
 
+    // Several checkpoints in one call (the run's final and its periodic one
+    // at 120): one JSON line each, in order, saved for `report`.
+    let step = std::fs::read_dir(run.join("checkpoints"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| {
+            p.file_name()
+                .unwrap()
+                .to_string_lossy()
+                .starts_with("step-")
+        })
+        .expect("a periodic checkpoint");
+    let saved = tmp.path().join("evals/checkpoints.jsonl");
+    let out = explorllm(&[
+        "eval",
+        run_s,
+        step.to_str().unwrap(),
+        "--episodes",
+        "2",
+        "--json",
+        "--save",
+        saved.to_str().unwrap(),
+    ]);
+    let printed: Vec<serde_json::Value> = out
+        .lines()
+        .filter(|l| l.starts_with('{'))
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let file = std::fs::read_to_string(&saved).unwrap();
+    let stored: Vec<serde_json::Value> = file
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(printed, stored);
+    let steps: Vec<u64> = stored
+        .iter()
+        .map(|r| r["train_step"].as_u64().unwrap())
+        .collect();
+    assert_eq!(steps.len(), 2, "{file}");
+    assert_eq!(steps[0], 240);
+    assert!((120..240).contains(&steps[1]), "{steps:?}");
+
     // The critic's Q over the pick residual, drawn for two scenes.
     let qdir = tmp.path().join("qmap");
     let q = last_json(&explorllm(&[
