@@ -47,6 +47,15 @@ pub struct TrainArgs {
     /// report's checkpoint table. May change between sessions of a run.
     #[arg(long, value_name = "N", default_value_t = explorllm::checkpoint::KEEP)]
     pub keep_checkpoints: usize,
+    /// Continue the finished run in --out to N steps in all (its
+    /// train.total_steps raised to N; the config given must be the run's own
+    /// but for that key, e.g. RUN/config.toml). The final checkpoint becomes
+    /// the periodic one of its step, the shorter run's final.json and
+    /// done.json move to RUN/extended/, and training resumes from there; a
+    /// repeated call resumes. Not bit-identical to a run trained to N from
+    /// the start: the shorter run cut its last episode at its budget.
+    #[arg(long, value_name = "N", conflicts_with_all = ["fork_from", "stop_after_warmup"])]
+    pub extend_to: Option<u64>,
     /// Swap one plugin of the config without editing it: `SECTION=SPEC`,
     /// e.g. `--plugin sim=wasm:plugins/target/wasm32-wasip2/release/sim_kinematic.wasm`
     /// (SECTION: sim, detector, eval.detector, policy, algorithm; a relative
@@ -128,6 +137,9 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
     let out = args
         .out
         .unwrap_or_else(|| PathBuf::from("runs").join(&config.name));
+    if let Some(n) = args.extend_to {
+        config.train.total_steps = n;
+    }
     let bar = (!args.quiet).then(|| {
         let b = ProgressBar::new(config.train.total_steps);
         b.set_style(
@@ -144,12 +156,30 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
         &registry,
         &explorllm::preflight::training_slots(&config),
     )?;
+    let mut resume = args.resume;
+    if args.extend_to.is_some() {
+        match explorllm::extend::prepare(&config, &out)? {
+            explorllm::extend::Prepared::Extended {
+                from_step,
+                from_total,
+                kept_final,
+            } => eprintln!(
+                "extending {} from {from_total} to {} steps: resuming at step {from_step}; \
+                 the {from_total}-step final evaluation is kept in {}",
+                out.display(),
+                config.train.total_steps,
+                kept_final.display()
+            ),
+            explorllm::extend::Prepared::AlreadyPrepared => {}
+        }
+        resume = true;
+    }
     let summary = train(
         &config,
         &registry,
         &out,
         &TrainOptions {
-            resume: args.resume,
+            resume,
             stop_at: None,
             keep_warmup: args.keep_warmup,
             fork_from: args.fork_from,

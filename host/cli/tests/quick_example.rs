@@ -264,4 +264,29 @@ fn quick_example_generates_trains_and_evaluates() {
     ]));
     assert_eq!(cap["mode"], "cap");
     assert!(cap["success_rate"].as_f64().unwrap() > 0.0, "{cap}");
+
+    // The finished run, continued to 300 steps with its own config.
+    let own = run.join("config.toml");
+    let longer = last_json(&explorllm(&[
+        "train",
+        own.to_str().unwrap(),
+        "--out",
+        run_s,
+        "--extend-to",
+        "300",
+        "--quiet",
+    ]));
+    assert_eq!(longer["steps"], 300, "{longer}");
+    assert_eq!(longer["final_eval"][0]["train_step"], 300);
+    assert!(run.join("extended/final-240.json").is_file());
+    let e = explorllm_refused(&[
+        "train",
+        config_s,
+        "--out",
+        run_s,
+        "--extend-to",
+        "280",
+        "--quiet",
+    ]);
+    assert!(e.contains("not above the run's 300 steps"), "{e}");
 }

@@ -8,7 +8,8 @@
 //!   [`preflight`]: every plugin a command uses, created once before any work.
 //! - [`perception`]: observation building and the 9-D action mapping behind a trait.
 //! - [`explore`]: Algorithm 1; [`affordance`]: sampling residuals from affordance maps.
-//! - [`env`]: simulator + detector + perception; [`train`]: the training loop.
+//! - [`env`]: simulator + detector + perception; [`train`]: the training loop;
+//!   [`extend`]: continuing a finished run to a larger budget.
 //! - [`tfevents`], [`logs`], [`checkpoint`]: what a run writes.
 //! - [`eval`]: evaluation and the baselines; [`planner`]: LH → SH commands.
 //! - [`frames`]: episode frames with the affordance maps overlaid, as PNG.
@@ -25,6 +26,7 @@ pub mod env;
 pub mod error;
 pub mod eval;
 pub mod explore;
+pub mod extend;
 pub mod frames;
 pub mod logs;
 pub mod perception;

@@ -486,3 +486,121 @@ fn steps_that_change_nothing_the_agent_sees_are_counted() -> anyhow::Result<()> 
     assert!(noisy.iter().all(|&f| f == 0.0), "{noisy:?}");
     Ok(())
 }
+
+#[test]
+fn a_finished_run_extends_to_a_larger_budget() -> anyhow::Result<()> {
+    use explorllm::extend::{Prepared, prepare};
+    let reg = Registry::with_builtins();
+    let t = tempfile::tempdir()?;
+    let straight = t.path().join("straight");
+    let s = train(
+        &config(0.3, 1500, 3),
+        &reg,
+        &straight,
+        &TrainOptions::default(),
+        &mut Quiet,
+    )?;
+    let resume = TrainOptions {
+        resume: true,
+        ..TrainOptions::default()
+    };
+    // Two copies of an 800-step run; one extension is killed half-way.
+    let mut extended = vec![];
+    for (name, kill) in [("whole", None), ("killed", Some(1200))] {
+        let run = t.path().join(name);
+        train(
+            &config(0.3, 800, 3),
+            &reg,
+            &run,
+            &TrainOptions::default(),
+            &mut Quiet,
+        )?;
+        // Another config, a smaller budget and an unfinished run are refused.
+        let mut other = config(0.3, 1500, 3);
+        other.train.learning_starts = 101;
+        let e = prepare(&other, &run).unwrap_err().to_string();
+        assert!(e.contains("another config"), "{e}");
+        let e = prepare(&config(0.3, 700, 3), &run).unwrap_err().to_string();
+        assert!(e.contains("not above"), "{e}");
+        let p = prepare(&config(0.3, 1500, 3), &run)?;
+        let Prepared::Extended {
+            from_step,
+            from_total,
+            kept_final,
+        } = p
+        else {
+            panic!("{p:?}")
+        };
+        assert_eq!((from_step, from_total), (800, 800));
+        let kept: serde_json::Value = serde_json::from_slice(&std::fs::read(&kept_final)?)?;
+        assert_eq!(kept[0]["train_step"], 800);
+        assert!(run.join("extended/done-800.json").exists());
+        assert!(!run.join("done.json").exists() && !run.join("checkpoints/final").exists());
+        // Prepared once: a second call changes nothing.
+        assert_eq!(
+            prepare(&config(0.3, 1500, 3), &run)?,
+            Prepared::AlreadyPrepared
+        );
+        if let Some(k) = kill {
+            let stopped = train(
+                &config(0.3, 1500, 3),
+                &reg,
+                &run,
+                &TrainOptions {
+                    resume: true,
+                    stop_at: Some(k),
+                    ..TrainOptions::default()
+                },
+                &mut Quiet,
+            )?;
+            assert!(stopped.interrupted);
+            assert_eq!(
+                prepare(&config(0.3, 1500, 3), &run)?,
+                Prepared::AlreadyPrepared
+            );
+        }
+        let r = train(&config(0.3, 1500, 3), &reg, &run, &resume, &mut Quiet)?;
+        assert_eq!(r.steps, 1500);
+        assert_eq!(
+            r.updates, s.updates,
+            "one update per step past learning_starts"
+        );
+        assert_eq!(r.final_eval[0].train_step, Some(1500));
+        // Finished at 1500: extending to 1500 again resumes a finished run.
+        assert_eq!(
+            prepare(&config(0.3, 1500, 3), &run)?,
+            Prepared::AlreadyPrepared
+        );
+        assert!(train(&config(0.3, 1500, 3), &reg, &run, &resume, &mut Quiet)?.steps == 1500);
+        extended.push(run);
+    }
+    // A kill during the extension loses nothing: the same run.
+    assert_same_run(&extended[0], &extended[1]);
+    // Up to the cut at step 800 the episodes are the straight run's.
+    let rows = |p: &Path| -> Vec<String> {
+        std::fs::read_to_string(p.join("episodes.csv"))
+            .unwrap()
+            .lines()
+            .map(str::to_string)
+            .collect()
+    };
+    let (a, b) = (rows(&straight), rows(&extended[0]));
+    let step = |l: &String| l.split(',').next().unwrap().parse::<u64>().ok();
+    let before: Vec<_> = a
+        .iter()
+        .filter(|l| step(l).is_none_or(|s| s < 800))
+        .collect();
+    assert!(before.len() > 10);
+    assert_eq!(before[..], b.iter().collect::<Vec<_>>()[..before.len()]);
+    // The cut episode ends at step 800, and the rows go on to 1500.
+    assert_eq!(step(&b[before.len()]), Some(800));
+    assert_eq!(b.last().and_then(step), Some(1500));
+    // Periodic evaluations at 500, 1000, 1500, none at the cut.
+    let evals: Vec<u64> = std::fs::read_to_string(extended[0].join("eval.csv"))?
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(evals, [500, 1000, 1500]);
+    Ok(())
+}
