@@ -588,8 +588,11 @@ pub fn eval_request(
     let mut name = match req.method {
         Method::Agent => method_name(config.train.epsilon),
         Method::Cap => "CaP".to_string(),
-        Method::Socratic => "Socratic Models + ExploRLLM".to_string(),
-        Method::InnerMonologue => "Inner Monologue + ExploRLLM".to_string(),
+        // The SH agent's ε in the name, so that a sweep's agents get a row each.
+        Method::Socratic => format!("Socratic Models + {}", method_name(config.train.epsilon)),
+        Method::InnerMonologue => {
+            format!("Inner Monologue + {}", method_name(config.train.epsilon))
+        }
     };
     // Every mode that acts through the learner says where its residual came from.
     if let Some(g) = req.critic_grid {

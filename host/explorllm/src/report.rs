@@ -174,7 +174,9 @@ pub struct Report {
     pub table1: Vec<Row>,
     /// Table 2: training return per ε, with convergence measures.
     pub table2: Vec<Row>,
-    /// Table 3: Socratic Models + ExploRLLM over seen / unseen splits.
+    /// Table 3: the SH agents driven by a planner (Socratic Models, Inner
+    /// Monologue) on the LH task over seen / unseen splits, one row per
+    /// method, ε and initialisation.
     pub table3: Vec<Row>,
     /// Success of the kept checkpoints per ε (mode, the final evaluation's
     /// protocol); cells keyed `"<setting> @ <step>"` (e.g. `SH-NO @ 40000`,
@@ -358,7 +360,9 @@ pub fn report(dir: &Path) -> Result<Report> {
     let mut table3 = Vec::new();
     let mut t3: BTreeMap<String, BTreeMap<String, Vec<f64>>> = BTreeMap::new();
     for e in evals.iter().filter(|e| {
-        e.task == "lh" && (e.method.starts_with("Socratic") || e.method.starts_with("Inner"))
+        e.task == "lh"
+            && (e.method.starts_with("Socratic") || e.method.starts_with("Inner"))
+            && at_end(e)
     }) {
         let col = match (e.colors.as_str(), e.letters.as_str()) {
             ("seen", "seen") => "Seen",
@@ -366,7 +370,8 @@ pub fn report(dir: &Path) -> Result<Report> {
             ("seen", "unseen") => "Unseen Letters",
             _ => "Unseen Both",
         };
-        t3.entry(row_label(e))
+        // One row per initialisation: NO and AO are different tasks.
+        t3.entry(format!("{}, {}", row_label(e), e.init.to_uppercase()))
             .or_default()
             .entry(col.into())
             .or_default()
@@ -642,7 +647,7 @@ pub fn markdown(rep: &Report, name: &str) -> String {
                 .unwrap_or_else(|| "–".into()),
         ));
     }
-    md.push_str("\n## Table 3: success rate of SH ExploRLLM driven by a planner (LH task)\n\n| Method | Seen | Unseen Color | Unseen Letters |\n|---|---|---|---|\n");
+    md.push_str("\n## Table 3: success rate of SH ExploRLLM driven by a planner (LH task; a row per initialisation)\n\n| Method | Seen | Unseen Color | Unseen Letters |\n|---|---|---|---|\n");
     for r in &rep.table3 {
         md.push_str(&format!(
             "| {} | {} | {} | {} |\n",

@@ -224,6 +224,62 @@ fn sweep_runs_skips_finished_runs_and_reports() -> anyhow::Result<()> {
         "{md}"
     );
 
+    // Table 3: an agent driven by the planner on the LH task, one row per
+    // initialisation, the splits as columns; its seen evaluations are also
+    // the LH columns of a Table 1 row.
+    let agent_dir = dir.join(&run05.dir);
+    let mut planner = String::new();
+    for (init, colors) in [
+        (
+            explorllm::config::InitName::No,
+            explorllm::config::SplitName::Seen,
+        ),
+        (
+            explorllm::config::InitName::No,
+            explorllm::config::SplitName::Unseen,
+        ),
+        (
+            explorllm::config::InitName::Ao,
+            explorllm::config::SplitName::Seen,
+        ),
+    ] {
+        let r = explorllm::eval::EvalRequest {
+            method: explorllm::eval::Method::Socratic,
+            task: explorllm::config::TaskName::Lh,
+            init,
+            colors,
+            episodes: 4,
+            stochastic: false,
+            ..req.clone()
+        };
+        let e = explorllm::eval::eval_request(
+            explorllm::eval::EvalSource::Checkpoint(&agent_dir),
+            &reg,
+            &r,
+        )?;
+        planner += &(serde_json::to_string(&e)? + "\n");
+    }
+    std::fs::write(dir.join("evals/planner.jsonl"), planner)?;
+    let rep = explorllm::report::report(dir)?;
+    let labels: Vec<&str> = rep.table3.iter().map(|r| r.label.as_str()).collect();
+    assert_eq!(labels.len(), 2, "{labels:?}");
+    assert!(labels[0].starts_with("Socratic") && labels[0].ends_with(", AO"));
+    assert_eq!(labels[1], "Socratic Models + ExploRLLM (50%), NO");
+    let cols = |i: usize| rep.table3[i].cells.keys().cloned().collect::<Vec<_>>();
+    assert_eq!(cols(0), ["Seen"]);
+    assert_eq!(cols(1), ["Seen", "Unseen Color"]);
+    assert!(rep.table3[1].cells.values().all(|c| c.n == 1));
+    let row = rep
+        .table1
+        .iter()
+        .find(|r| r.label.starts_with("Socratic"))
+        .expect("a Table 1 row for the planner");
+    assert_eq!(
+        row.cells["success LH-NO"].n, 1,
+        "the unseen split is not in Table 1"
+    );
+    assert!(row.cells.contains_key("success LH-AO"));
+
     // A run without its final evaluation (unfinished) is left out of Table 2.
     std::fs::remove_file(dir.join(&p.runs[0].dir).join("final.json"))?;
     let rep = explorllm::report::report(dir)?;
