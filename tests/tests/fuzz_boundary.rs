@@ -568,3 +568,52 @@ fn a_huge_declared_image_is_refused_not_a_host_panic() {
     let e = sim.reset(1, &task()).unwrap_err();
     assert_eq!(e.limit(), Some(explorllm_api::Limit::InvalidValue), "{e}");
 }
+
+/// Regression (found by `random_guest_outputs_are_refused_typed_or_used_safely`):
+/// a detector reporting a finite centre far outside the frame (`cy = 1e30`)
+/// made the host's crop arithmetic overflow and panic. The object's crop is
+/// all padding instead, at crop scale 1 and 2, and the episode goes on.
+#[test]
+fn a_centre_far_outside_the_frame_is_cropped_not_a_host_panic() {
+    let host = host();
+    let wasm = plugins_build::artifact;
+    let mut sim = host
+        .open(&wasm("fixture-fuzz-sim"))
+        .unwrap()
+        .into_sim()
+        .unwrap();
+    sim.configure("width=224\nheight=224\n").unwrap();
+    let sim = Arc::new(Mutex::new(sim));
+    let mut det = host
+        .open(&wasm("fixture-fuzz-detector"))
+        .unwrap()
+        .into_detector()
+        .unwrap();
+    det.configure("count=1\nlabel=0\ncy=1000000000000000000000000000000\n")
+        .unwrap();
+    let det: Arc<Mutex<Box<dyn Detector>>> = Arc::new(Mutex::new(Box::new(det)));
+    let registry = Registry::with_builtins();
+    for settings in ["", "crop_scale = 2"] {
+        let perception = registry
+            .perception(&PluginSpec::parse("builtin:default").unwrap(), settings)
+            .unwrap();
+        let mut env = Env::new(
+            Box::new(Shared(sim.clone())),
+            Box::new(Shared(det.clone())),
+            None,
+            perception,
+            task(),
+        );
+        env.reset(0)
+            .expect("a far centre is an object outside the frame");
+        let p = env.perceived();
+        let far = p
+            .objects
+            .iter()
+            .position(|o| o.present && o.centre.y > 1e29)
+            .expect("the detection is kept");
+        assert!(p.crops[far].rgb.iter().all(|&v| v == 0), "{settings}");
+        env.step(&[0.0; explorllm_api::ACTION_DIM])
+            .expect("the episode goes on");
+    }
+}

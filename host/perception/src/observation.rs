@@ -97,10 +97,16 @@ impl Perceived {
 /// Top-left pixel of the crop around `centre`: the pixel containing the
 /// centre lands on crop pixel `(CROP_SIZE / 2, CROP_SIZE / 2)`.
 pub fn crop_origin(centre: Point) -> (i64, i64) {
-    let half = (CROP_SIZE / 2) as i64;
+    origin_around(centre, (CROP_SIZE / 2) as i64)
+}
+
+/// `centre`'s pixel less `half` in each axis. Saturating: a detector may
+/// report any finite centre (the cast saturates too), and a crop far
+/// outside the frame is all padding wherever it lies.
+fn origin_around(centre: Point, half: i64) -> (i64, i64) {
     (
-        centre.x.floor() as i64 - half,
-        centre.y.floor() as i64 - half,
+        (centre.x.floor() as i64).saturating_sub(half),
+        (centre.y.floor() as i64).saturating_sub(half),
     )
 }
 
@@ -115,6 +121,10 @@ fn cut(image: &RgbdImage, x0: i64, y0: i64, s: usize) -> RgbdImage {
     let mut rgb = vec![0u8; s * s * 3];
     let mut depth = vec![0.0f32; s * s];
     let (w, h) = (image.width as i64, image.height as i64);
+    // An origin beyond these bounds overlaps the frame no more than the
+    // bound itself does; clamped, no sum below can overflow.
+    let x0 = x0.clamp(-(s as i64), w);
+    let y0 = y0.clamp(-(s as i64), h);
     for r in 0..s {
         let y = y0 + r as i64;
         if y < 0 || y >= h {
@@ -158,11 +168,7 @@ fn write_agent_crop(
     let src = if scale == 1 {
         crop
     } else {
-        let half = (n * scale / 2) as i64;
-        let (x0, y0) = (
-            centre.x.floor() as i64 - half,
-            centre.y.floor() as i64 - half,
-        );
+        let (x0, y0) = origin_around(centre, (n * scale / 2) as i64);
         big = cut(image, x0, y0, n * scale);
         &big
     };
@@ -355,6 +361,38 @@ mod tests {
             bbox: BBox::default(),
             centre: Point { x, y },
             score,
+        }
+    }
+
+    /// Regression (found by the integration tests' fuzzing of guest
+    /// outputs): a detector's centre far outside the frame made the crop's
+    /// row arithmetic overflow and the host panic. Any finite centre now
+    /// gives an all-padding crop, at scale 1 and 2.
+    #[test]
+    fn centres_far_outside_the_frame_give_padding_not_a_panic() {
+        let img = frame();
+        for (cx, cy) in [
+            (1e30f32, 1e30f32),
+            (-1e30, -1e30),
+            (f32::MAX, f32::MIN),
+            (9.3e18, -9.3e18),
+            (20.0, 1e30),
+        ] {
+            let centre = Point { x: cx, y: cy };
+            let (x0, y0) = crop_origin(centre);
+            let crop = crop_image(&img, x0, y0);
+            assert!(crop.rgb.iter().all(|&v| v == 0), "{cx}, {cy}");
+            assert!(crop.depth.iter().all(|&v| v == 0.0));
+            let mut dst = vec![1.0f32; CROP_SIZE * CROP_SIZE * 4];
+            write_agent_crop(&img, centre, &crop, 2, &mut dst);
+            assert!(dst.iter().all(|&v| v == 0.0), "{cx}, {cy}");
+        }
+        for (x0, y0) in [
+            (i64::MAX, i64::MAX),
+            (i64::MIN, i64::MIN),
+            (i64::MAX - 3, 0),
+        ] {
+            assert!(crop_image(&img, x0, y0).rgb.iter().all(|&v| v == 0));
         }
     }
 
