@@ -11,3 +11,7 @@ for i in no ao; do
   $B eval lh-resent-s0/checkpoints/step-* --task lh --init $i --episodes 50 --detector pixel --stochastic --json --save lh-evals/checkpoints-sampled.jsonl > /dev/null
 done
 echo done
+# the unseen splits, NO (splits.jsonl)
+for split in "--colors unseen" "--letters unseen"; do for st in "" "--stochastic"; do
+  $B eval lh-resent-s0 --task lh --init no $split $st --episodes 50 --detector pixel --json --save lh-evals/splits.jsonl > /dev/null
+done; done
