@@ -115,17 +115,13 @@ pub fn prepare(config: &ExperimentConfig, out: &Path) -> Result<Prepared> {
     let name = checkpoint::step_name(from_step);
     let step_dir = root.join(&name);
     if final_dir.exists() {
-        if step_dir.exists() {
-            std::fs::remove_dir_all(&step_dir)
-                .map_err(|e| Error::io("cannot replace", &step_dir, e))?;
-        }
-        std::fs::rename(&final_dir, &step_dir)
-            .map_err(|e| Error::io("cannot rename into", &step_dir, e))?;
+        checkpoint::promote(&root, "final", &name)?;
     }
     checkpoint::write_atomic(&step_dir.join(checkpoint::CONFIG_FILE), new_toml.as_bytes())?;
     checkpoint::write_atomic(&root.join("latest"), name.as_bytes())?;
+    // 3. The run's config.
     checkpoint::write_atomic(&stored_path, new_toml.as_bytes())?;
-    // 3. The shorter run's results, kept; done.json last, so that until it
+    // 4. The shorter run's results, kept; done.json last, so that until it
     // moves a repeated call completes this one.
     let history = out.join(HISTORY_DIR);
     std::fs::create_dir_all(&history).map_err(|e| Error::io("cannot create", &history, e))?;
