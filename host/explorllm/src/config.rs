@@ -146,6 +146,14 @@ pub struct TaskSection {
     /// `"no"` or `"ao"` initialisation during training (paper trains on NO).
     #[serde(default = "default_init")]
     pub init: InitName,
+    /// `ao_fraction`: when set, each training episode starts AO with this
+    /// probability and NO otherwise, instead of every one starting as
+    /// `init` (which must then be `"no"`). The draw is a function of the run
+    /// seed and the episode index, so a resumed run draws the same starts.
+    /// Not the paper's protocol (it trains on NO); for agents that are also
+    /// evaluated on AO. Periodic evaluations stay on `init`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ao_fraction: Option<f64>,
     /// Colour split during training (paper: seen).
     #[serde(default = "default_split")]
     pub colors: SplitName,
@@ -180,6 +188,22 @@ impl TaskSection {
             colors: self.colors.split(),
             letters: self.letters.split(),
             max_steps: self.max_steps,
+        }
+    }
+
+    /// The initialisation of training episode `episode` of the run seeded
+    /// `seed`: `init`, or with `ao_fraction` set AO with that probability.
+    pub fn train_init(&self, seed: u64, episode: u64) -> InitName {
+        match self.ao_fraction {
+            None => self.init,
+            Some(p) => {
+                let u = crate::rng::derive_seed(seed, "train-init", episode) >> 11;
+                if (u as f64) * (1.0 / (1u64 << 53) as f64) < p {
+                    InitName::Ao
+                } else {
+                    InitName::No
+                }
+            }
         }
     }
 
@@ -542,6 +566,21 @@ impl ExperimentConfig {
                 "task.max_steps",
                 format!("= {} is outside 1..=1000", task.max_steps),
             ));
+        }
+        if let Some(p) = task.ao_fraction {
+            if !(0.0..=1.0).contains(&p) {
+                return Err(bad("task.ao_fraction", format!("= {p} is outside [0, 1]")));
+            }
+            if task.init != InitName::No {
+                return Err(bad(
+                    "task.ao_fraction",
+                    format!(
+                        "is set with task.init = \"{}\"; with ao_fraction the episodes \
+                         not drawn AO start NO, so set init = \"no\" or remove ao_fraction",
+                        task.init.as_str()
+                    ),
+                ));
+            }
         }
         if let Some(e) = task.eval_max_steps
             && (e == 0 || e > 1000)

@@ -498,6 +498,14 @@ pub fn train(
 
     while state.step < total {
         let ep_seed = derive_seed(config.train.seed, "train-episode", state.episode);
+        if config.task.ao_fraction.is_some() {
+            let mut task = env.task().clone();
+            task.init = config
+                .task
+                .train_init(config.train.seed, state.episode)
+                .mode();
+            env.set_task(task);
+        }
         env.reset(ep_seed)?;
         let (mut ret, mut len, mut explored, mut lle, mut hle, mut success) =
             (0.0f64, 0u32, 0u32, 0u32, 0u32, false);

@@ -149,3 +149,27 @@ fn the_evaluation_cap_belongs_to_the_trained_task() {
     assert_eq!(lh.task.eval_steps(TaskName::Lh), 15);
     assert_eq!(lh.task.eval_steps(TaskName::Sh), 5);
 }
+
+#[test]
+fn ao_fraction_is_a_probability_and_needs_init_no() {
+    let with = |line: &str| toy_text().replace("[task]", &format!("[task]\n{line}"));
+    let (path, msg) = error_of(&with("ao_fraction = 1.5"));
+    assert_one_line(&msg, &path, "task.ao_fraction");
+    assert!(msg.contains("outside [0, 1]"), "{msg}");
+    let (path, msg) = error_of(&with("ao_fraction = -0.1"));
+    assert_one_line(&msg, &path, "task.ao_fraction");
+    let (path, msg) = error_of(&with("ao_fraction = 0.5\ninit = \"ao\""));
+    assert_one_line(&msg, &path, "task.ao_fraction");
+    assert!(msg.contains("init = \"no\""), "{msg}");
+    // A valid fraction is kept through the resolved config's round trip.
+    let c = ExperimentConfig::parse(&with("ao_fraction = 0.25"), Path::new("ok.toml")).unwrap();
+    assert_eq!(c.task.ao_fraction, Some(0.25));
+    let again = ExperimentConfig::parse(&c.to_toml(), Path::new("again.toml")).unwrap();
+    assert_eq!(again.task.ao_fraction, Some(0.25));
+    assert!(
+        !ExperimentConfig::parse(&toy_text(), Path::new("t.toml"))
+            .unwrap()
+            .to_toml()
+            .contains("ao_fraction")
+    );
+}

@@ -604,3 +604,54 @@ fn a_finished_run_extends_to_a_larger_budget() -> anyhow::Result<()> {
     assert_eq!(evals, [500, 1000, 1500]);
     Ok(())
 }
+
+/// The training episodes of a run, without the step column's header.
+fn episode_rows(run: &Path) -> Vec<String> {
+    std::fs::read_to_string(run.join("episodes.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(str::to_string)
+        .collect()
+}
+
+#[test]
+fn ao_fraction_draws_each_training_start_and_the_extremes_are_no_and_ao() -> anyhow::Result<()> {
+    let t = tempfile::tempdir()?;
+    let reg = Registry::with_builtins();
+    let run = |name: &str, task_lines: &str| -> anyhow::Result<Vec<String>> {
+        let text = config_text(0.2, 500, 5).replace("[task]", &format!("[task]\n{task_lines}"));
+        let c = ExperimentConfig::parse(&text, Path::new("<test>"))?;
+        let dir = t.path().join(name);
+        train(&c, &reg, &dir, &TrainOptions::default(), &mut Quiet)?;
+        Ok(episode_rows(&dir))
+    };
+    let no = run("no", "")?;
+    let ao = run("ao", "init = \"ao\"")?;
+    assert_ne!(no, ao, "the toy simulator places AO starts differently");
+    // Fraction 0 and 1 are the plain NO and AO runs, episode for episode:
+    // the draw changes the start and nothing else of the run.
+    assert_eq!(run("f0", "ao_fraction = 0.0")?, no);
+    assert_eq!(run("f1", "ao_fraction = 1.0")?, ao);
+    let half = run("f05", "ao_fraction = 0.5")?;
+    assert_ne!(half, no);
+    assert_ne!(half, ao);
+
+    // The draw: a function of the seed and the episode, at the rate asked.
+    let c = ExperimentConfig::parse(
+        &config_text(0.2, 500, 5).replace("[task]", "[task]\nao_fraction = 0.3"),
+        Path::new("<test>"),
+    )?;
+    let n = 20_000u64;
+    let ao_count = (0..n)
+        .filter(|&k| c.task.train_init(5, k) == explorllm::config::InitName::Ao)
+        .count() as f64;
+    // Binomial(20 000, 0.3): σ = 64.8; 5σ bounds.
+    assert!(
+        (ao_count - 6000.0).abs() < 5.0 * 64.8,
+        "{ao_count} AO starts of {n}"
+    );
+    assert!((0..100).all(|k| c.task.train_init(5, k) == c.task.train_init(5, k)));
+    assert!((0..100).any(|k| c.task.train_init(5, k) != c.task.train_init(6, k)));
+    Ok(())
+}
