@@ -64,6 +64,13 @@ pub struct EvalArgs {
     /// for `report`; SWEEP/evals/checkpoints.jsonl for its checkpoint table).
     #[arg(long)]
     pub save: Option<PathBuf>,
+    /// Write every step of every episode to this file as JSON lines
+    /// (written afresh): the checkpoint and split, then episode, step,
+    /// primitive, object slot and label, residual, position, reward, error
+    /// class, whether the pick attached and the suction share. Takes a
+    /// failed episode apart.
+    #[arg(long, value_name = "FILE")]
+    pub trace: Option<PathBuf>,
 }
 
 pub(crate) fn parse_task(s: &str) -> Result<TaskName, String> {
@@ -111,6 +118,17 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
         critic_grid: args.critic_grid,
     };
     let registry = Registry::with_builtins();
+    let mut trace = match &args.trace {
+        Some(p) => {
+            if let Some(d) = p.parent() {
+                std::fs::create_dir_all(d)?;
+            }
+            let f = std::fs::File::create(p)
+                .with_context(|| format!("cannot create the trace file {}", p.display()))?;
+            Some(std::io::BufWriter::new(f))
+        }
+        None => None,
+    };
     for path in &args.checkpoint {
         let source = if path.extension().is_some_and(|e| e == "toml") {
             EvalSource::Config(path)
@@ -121,6 +139,9 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
             .with_context(|| format!("evaluating {}", path.display()))?;
         if !args.json {
             print!("{}", rep.markdown());
+        }
+        if let Some(w) = trace.as_mut() {
+            write_trace(w, &rep)?;
         }
         let line = serde_json::to_string(&rep)?;
         if let Some(p) = &args.save {
@@ -136,5 +157,34 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
         }
         println!("{line}");
     }
+    if let Some(mut w) = trace {
+        use std::io::Write;
+        w.flush()?;
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// One JSON line per step of `rep`, each with what was evaluated.
+fn write_trace(
+    w: &mut impl std::io::Write,
+    rep: &explorllm::eval::EvalReport,
+) -> anyhow::Result<()> {
+    for s in &rep.trace {
+        let mut v = serde_json::json!({
+            "checkpoint": rep.checkpoint,
+            "method": rep.method,
+            "task": rep.task,
+            "init": rep.init,
+            "colors": rep.colors,
+            "letters": rep.letters,
+            "stochastic": rep.stochastic,
+        });
+        if let (Some(m), serde_json::Value::Object(step)) =
+            (v.as_object_mut(), serde_json::to_value(s)?)
+        {
+            m.extend(step);
+        }
+        writeln!(w, "{v}")?;
+    }
+    Ok(())
 }

@@ -124,6 +124,7 @@ fn quick_example_generates_trains_and_evaluates() {
         .sum();
     assert!(explored > 0, "no exploration step after the warm-up");
 
+    let trace = tmp.path().join("trace/ao.jsonl");
     let agent = last_json(&explorllm(&[
         "eval",
         run_s,
@@ -134,12 +135,32 @@ fn quick_example_generates_trains_and_evaluates() {
         "--detector",
         "pixel",
         "--json",
+        "--trace",
+        trace.to_str().unwrap(),
     ]));
     assert_eq!(agent["mode"], "agent");
     assert_eq!(agent["episodes"], 3);
     assert_eq!(agent["train_step"], 240);
     let rate = agent["success_rate"].as_f64().unwrap();
     assert!((0.0..=1.0).contains(&rate));
+    // The trace has one line per step taken, each naming what was evaluated.
+    let steps: Vec<serde_json::Value> = std::fs::read_to_string(&trace)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let mean_steps = agent["mean_steps"].as_f64().unwrap();
+    assert_eq!(
+        steps.len() as f64,
+        (mean_steps * 3.0).round(),
+        "{mean_steps}"
+    );
+    for s in &steps {
+        assert_eq!(s["init"], "ao");
+        assert_eq!(s["checkpoint"], agent["checkpoint"]);
+        assert!(s["label"].as_str().unwrap().contains(' '), "{s}");
+        assert!(["pick", "place"].contains(&s["primitive"].as_str().unwrap()));
+    }
 
     // Several checkpoints in one call (the run's final and its periodic one
     // at 120): one JSON line each, in order, saved for `report`.

@@ -161,6 +161,82 @@ pub struct EvalReport {
     pub critic_grid: Option<u32>,
     /// Wall time of the evaluation, seconds.
     pub wall_s: f64,
+    /// Every step of every episode, in order (`explorllm eval --trace FILE`
+    /// writes them); not part of the JSON line.
+    #[serde(skip)]
+    pub trace: Vec<StepTrace>,
+}
+
+/// One evaluation step as the harness saw it: what the agent (or policy)
+/// chose, where it acted and what the simulator said. It takes a failed
+/// episode apart: which object was picked, how far the residual moved off
+/// the detected centre, whether the suction held.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StepTrace {
+    /// Episode index, from 0 (its scene is `derive_seed(seed, "eval-episode", episode)`).
+    pub episode: u32,
+    /// Step within the episode, from 0.
+    pub step: u32,
+    /// The planner's SH command being executed (Socratic Models, Inner Monologue).
+    pub command: Option<String>,
+    /// Pick or place.
+    pub primitive: Primitive,
+    /// The object slot acted on.
+    pub object: u32,
+    /// That slot's label, e.g. `"blue letter O"` (as the detector named it).
+    pub label: String,
+    /// Residual from the slot's detected centre, pixels `[x, y]`.
+    pub residual_px: [f32; 2],
+    /// Where the simulator acted, image pixels `[x, y]`.
+    pub position_px: [f32; 2],
+    /// Reward of the step.
+    pub reward: f32,
+    /// The simulator's error class of the step.
+    pub error: StepError,
+    /// The pick attached a letter.
+    pub attached: bool,
+    /// The share of the suction footprint on the object (picks).
+    pub suction_fraction: Option<f64>,
+    /// The episode succeeded with this step.
+    pub success: bool,
+}
+
+impl StepTrace {
+    fn new(
+        episode: u32,
+        step: u32,
+        command: Option<&str>,
+        env: &Env,
+        s: &crate::env::EnvStep,
+    ) -> Self {
+        let d = &s.decoded;
+        let r = &s.result;
+        StepTrace {
+            episode,
+            step,
+            command: command.map(str::to_string),
+            primitive: d.primitive,
+            object: d.object,
+            label: env
+                .perceived()
+                .objects
+                .get(d.object as usize)
+                .map(|o| o.label.clone())
+                .unwrap_or_default(),
+            residual_px: [d.residual.x, d.residual.y],
+            position_px: [d.sim.position.x, d.sim.position.y],
+            reward: r.reward,
+            error: r.info.error,
+            attached: r.info.attached,
+            suction_fraction: r
+                .info
+                .metrics
+                .iter()
+                .find(|m| m.name == "suction_fraction")
+                .map(|m| m.value),
+            success: r.info.success,
+        }
+    }
 }
 
 /// Evaluation episodes that named one letter first.
@@ -266,6 +342,7 @@ pub fn evaluate(
     let mut faults = 0u64;
     let mut outcomes = Vec::with_capacity(spec.episodes as usize);
     let mut first_letters = Vec::with_capacity(spec.episodes as usize);
+    let mut trace = Vec::new();
     for k in 0..spec.episodes {
         env.reset(derive_seed(spec.seed, "eval-episode", u64::from(k)))?;
         first_letters.push(
@@ -297,6 +374,7 @@ pub fn evaluate(
                         .act(&env.perceived().agent, !spec.stochastic)
                         .map_err(|e| Error::plugin("learner.act (evaluation)", e))?;
                     let s = env.step(&a)?;
+                    trace.push(StepTrace::new(k, o.steps, None, env, &s));
                     if record(&mut o, &s.result) {
                         break;
                     }
@@ -325,6 +403,7 @@ pub fn evaluate(
                         }
                     };
                     let s = env.step(&a)?;
+                    trace.push(StepTrace::new(k, o.steps, None, env, &s));
                     if record(&mut o, &s.result) {
                         break;
                     }
@@ -369,6 +448,7 @@ pub fn evaluate(
                             .act(&env.perceived().agent, !spec.stochastic)
                             .map_err(|e| Error::plugin("learner.act (evaluation)", e))?;
                         let s = env.step(&a)?;
+                        trace.push(StepTrace::new(k, o.steps, Some(&cmd), env, &s));
                         if record(&mut o, &s.result) {
                             done = true;
                             break;
@@ -443,6 +523,7 @@ pub fn evaluate(
         stochastic: spec.stochastic && method != Method::Cap,
         critic_grid: None,
         wall_s: t0.elapsed().as_secs_f64(),
+        trace,
     })
 }
 

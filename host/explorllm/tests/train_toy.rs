@@ -655,3 +655,78 @@ fn ao_fraction_draws_each_training_start_and_the_extremes_are_no_and_ao() -> any
     assert!((0..100).any(|k| c.task.train_init(5, k) != c.task.train_init(6, k)));
     Ok(())
 }
+
+#[test]
+fn the_evaluation_trace_is_every_step_and_agrees_with_the_report() -> anyhow::Result<()> {
+    let t = tempfile::tempdir()?;
+    let reg = Registry::with_builtins();
+    let run = t.path().join("run");
+    train(
+        &config(0.2, 700, 2),
+        &reg,
+        &run,
+        &TrainOptions::default(),
+        &mut Quiet,
+    )?;
+    for (method, stochastic) in [
+        (Method::Agent, false),
+        (Method::Agent, true),
+        (Method::Cap, false),
+    ] {
+        let req = EvalRequest {
+            method,
+            task: explorllm::config::TaskName::Sh,
+            init: explorllm::config::InitName::Ao,
+            colors: explorllm::config::SplitName::Seen,
+            letters: explorllm::config::SplitName::Seen,
+            episodes: 20,
+            detector: DetectorChoice::Gt,
+            seed: 3,
+            max_steps: None,
+            stochastic,
+            critic_grid: None,
+        };
+        let rep = eval_request(EvalSource::Checkpoint(&run), &reg, &req)?;
+        let tr = &rep.trace;
+        assert_eq!(
+            tr.len() as f64,
+            (rep.mean_steps * 20.0).round(),
+            "{method:?}"
+        );
+        // Episodes in order, steps numbered from 0 within each.
+        let mut expect = (0u32, 0u32);
+        for s in tr {
+            if s.episode != expect.0 {
+                assert_eq!(s.episode, expect.0 + 1);
+                expect = (s.episode, 0);
+            }
+            assert_eq!(s.step, expect.1, "{s:?}");
+            expect.1 += 1;
+        }
+        // The success steps, and the episodes with a low-level error, are
+        // the report's rates.
+        let succeeded = tr.iter().filter(|s| s.success).count() as f64 / 20.0;
+        assert!((succeeded - rep.success_rate).abs() < 1e-9, "{method:?}");
+        let low = (0..20u32)
+            .filter(|&e| {
+                let ep: Vec<_> = tr.iter().filter(|s| s.episode == e).collect();
+                !ep.iter().any(|s| s.success)
+                    && ep
+                        .iter()
+                        .any(|s| s.error == explorllm_api::StepError::LowLevel)
+            })
+            .count() as f64
+            / 20.0;
+        assert!((low - rep.low_level_error_rate).abs() < 1e-9, "{method:?}");
+        let attached = tr.iter().filter(|s| s.attached).count();
+        let picks = tr
+            .iter()
+            .filter(|s| s.primitive == explorllm_api::Primitive::Pick)
+            .count();
+        assert!(attached <= picks && tr.iter().all(|s| !s.label.is_empty()));
+        if rep.success_rate > 0.0 {
+            assert!(attached > 0);
+        }
+    }
+    Ok(())
+}
