@@ -179,6 +179,11 @@ pub struct StepTrace {
     pub step: u32,
     /// The planner's SH command being executed (Socratic Models, Inner Monologue).
     pub command: Option<String>,
+    /// Label of the slot the goal says to pick (SH, or a planner's command);
+    /// `None` on the LH instruction, which names no letter.
+    pub goal_pick: Option<String>,
+    /// Label of the slot the goal says to place in.
+    pub goal_place: Option<String>,
     /// Pick or place.
     pub primitive: Primitive,
     /// The object slot acted on.
@@ -211,10 +216,16 @@ impl StepTrace {
     ) -> Self {
         let d = &s.decoded;
         let r = &s.result;
+        let label = |slot: Option<u32>| {
+            slot.and_then(|i| env.perceived().objects.get(i as usize))
+                .map(|o| o.label.clone())
+        };
         StepTrace {
             episode,
             step,
             command: command.map(str::to_string),
+            goal_pick: label(env.goal().pick),
+            goal_place: label(env.goal().place),
             primitive: d.primitive,
             object: d.object,
             label: env

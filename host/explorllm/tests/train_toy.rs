@@ -724,6 +724,11 @@ fn the_evaluation_trace_is_every_step_and_agrees_with_the_report() -> anyhow::Re
             .filter(|s| s.primitive == explorllm_api::Primitive::Pick)
             .count();
         assert!(attached <= picks && tr.iter().all(|s| !s.label.is_empty()));
+        // SH: every step names the instruction's letter and bowl.
+        assert!(tr.iter().all(|s| {
+            s.goal_pick.as_deref().is_some_and(|l| l.contains("letter"))
+                && s.goal_place.as_deref().is_some_and(|l| l.contains("bowl"))
+        }));
         if rep.success_rate > 0.0 {
             assert!(attached > 0);
         }
