@@ -23,7 +23,7 @@ fn train_error(config: &Path, out: &Path) -> String {
 fn config_and_plugin_errors_are_one_line_naming_file_and_field() {
     let t = tempfile::tempdir().unwrap();
     let toy = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/toy-quick.toml"),
+        explorllm_runtime::plugins_build::repo_root().join("examples/toy-quick.toml"),
     )
     .unwrap();
     let write = |name: &str, text: &str| {

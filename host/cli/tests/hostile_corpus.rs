@@ -32,7 +32,7 @@ const GOOD_PICK: &str = "pub fn pick_affordance(state: &State, target: &Object, 
 const GOOD_PLACE: &str = "pub fn place_affordance(state: &State, target: &Object, crop: &Crop) -> Map {\n    let (cx, cy) = crop.centre();\n    Map::gaussian(crop.width, crop.height, cx, cy, 4.0)\n}\n";
 
 fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+    explorllm_runtime::plugins_build::repo_root()
 }
 
 struct Case {
@@ -44,7 +44,7 @@ struct Case {
 }
 
 fn corpus() -> Vec<Case> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/hostile-corpus");
+    let dir = explorllm_runtime::plugins_build::repo_root().join("host/cli/tests/hostile-corpus");
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().path())

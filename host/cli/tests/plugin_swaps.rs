@@ -17,7 +17,7 @@ use std::process::{Command, Output};
 use explorllm_runtime::plugins_build;
 
 fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+    explorllm_runtime::plugins_build::repo_root()
 }
 
 fn run(args: &[&str]) -> Output {

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+    explorllm_runtime::plugins_build::repo_root()
 }
 
 fn output(args: &[&str]) -> std::process::Output {

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use explorllm::ExperimentConfig;
 
 fn toy_text() -> String {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/toy-quick.toml");
+    let p = explorllm_runtime::plugins_build::repo_root().join("examples/toy-quick.toml");
     std::fs::read_to_string(p).unwrap()
 }
 
@@ -116,7 +116,7 @@ fn unreadable_configs_name_the_file() {
 /// algorithm's settings table carries.
 #[test]
 fn every_shipped_example_loads() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    let dir = explorllm_runtime::plugins_build::repo_root().join("examples");
     let mut n = 0;
     for e in std::fs::read_dir(&dir).unwrap() {
         let p = e.unwrap().path();
@@ -138,7 +138,7 @@ fn every_shipped_example_loads() {
 #[test]
 fn the_evaluation_cap_belongs_to_the_trained_task() {
     use explorllm::config::TaskName;
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    let dir = explorllm_runtime::plugins_build::repo_root().join("examples");
     let sh = ExperimentConfig::load(&dir.join("sh-paper.toml")).unwrap();
     let mut capped = sh.task.clone();
     capped.eval_max_steps = Some(3);

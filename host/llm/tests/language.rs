@@ -47,7 +47,7 @@ fn objects() -> Vec<PolicyObject> {
 }
 
 fn prompts() -> Prompts {
-    Prompts::open(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../prompts")).unwrap()
+    Prompts::open(&explorllm_runtime::plugins_build::repo_root().join("prompts")).unwrap()
 }
 
 fn ask(answer: &str) -> Result<explorllm_llm::language::Interpretation, LanguageError> {

@@ -22,7 +22,7 @@ use explorllm_llm::prompts::{Program, Prompts};
 use explorllm_runtime::{PluginHost, SandboxLimits};
 
 fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+    explorllm_runtime::plugins_build::repo_root()
 }
 
 const GOOD_HIGH: &str = "pub fn high_level(state: &State) -> Result<Action, String> {\n    let l = state.goal_letter().ok_or(\"no letter\")?;\n    let b = state.goal_bowl().ok_or(\"no bowl\")?;\n    Ok(if state.is_holding() { place(b) } else { pick(l) })\n}";

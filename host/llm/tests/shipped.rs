@@ -18,7 +18,7 @@ const OFFLINE_MODEL: &str = "offline-authored";
 const SHIPPED: u64 = 5;
 
 fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+    explorllm_runtime::plugins_build::repo_root()
 }
 
 #[test]

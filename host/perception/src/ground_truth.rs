@@ -330,10 +330,10 @@ mod tests {
     /// means what its comments say.
     #[test]
     fn the_research_noise_example_configures() {
-        let path = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../examples/sh-paper-research.toml"
-        );
+        // The checkout being tested (cargo sets the variable at run time),
+        // not the one a shared target directory's binary was compiled in.
+        let dir = std::env::var("CARGO_MANIFEST_DIR").unwrap_or(env!("CARGO_MANIFEST_DIR").into());
+        let path = std::path::Path::new(&dir).join("../../examples/sh-paper-research.toml");
         let text = std::fs::read_to_string(path).unwrap();
         let doc: toml::Table = toml::from_str(&text).unwrap();
         let settings = doc["detector"]["settings"].as_table().unwrap();

@@ -29,11 +29,34 @@ pub enum BuildError {
     Failed(String),
 }
 
+/// The root of the checkout being tested: the first folder above the
+/// `CARGO_MANIFEST_DIR` that cargo sets for a test or example run that holds
+/// `wit/explorllm-plugin.wit` and `plugins/Cargo.toml`; without that variable
+/// (an installed binary), the checkout this crate was compiled in.
+///
+/// Looking at run time matters when checkouts share one target directory
+/// (`scripts/env.sh` does): cargo may reuse a test binary compiled in another
+/// checkout, and a path fixed at compile time would then read that
+/// checkout's files, or fail where it has gone.
+pub fn repo_root() -> PathBuf {
+    let find = |start: &Path| {
+        start
+            .ancestors()
+            .find(|d| {
+                d.join("wit/explorllm-plugin.wit").is_file()
+                    && d.join("plugins/Cargo.toml").is_file()
+            })
+            .map(Path::to_path_buf)
+    };
+    std::env::var_os("CARGO_MANIFEST_DIR")
+        .and_then(|d| find(Path::new(&d)))
+        .or_else(|| find(Path::new(env!("CARGO_MANIFEST_DIR"))))
+        .unwrap_or_else(|| PathBuf::from("."))
+}
+
 /// The `plugins/` workspace of this checkout.
 pub fn plugins_dir() -> PathBuf {
-    // This crate is host/runtime: two levels below the repository root.
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).ancestors().nth(2);
-    root.unwrap_or(Path::new(".")).join("plugins")
+    repo_root().join("plugins")
 }
 
 /// Where the built components are: `plugins/target/wasm32-wasip2/release`.
