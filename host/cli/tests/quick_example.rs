@@ -5,7 +5,7 @@
 //! to fit a CI test, then evaluate it and the CaP baseline with the pixel
 //! detector. Nothing here is mocked; only the step budget is smaller.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::Command;
 
 fn repo() -> PathBuf {

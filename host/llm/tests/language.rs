@@ -2,8 +2,6 @@
 //! checked against their format, and names not in the scene are refused
 //! with the scene's labels.
 
-use std::path::Path;
-
 use explorllm_api::{BBox, Goal, ObjectKind, PolicyObject, TaskKind};
 use explorllm_llm::chat::{ChatRequest, Completion};
 use explorllm_llm::language::{LanguageError, interpret, plan};

@@ -7,7 +7,7 @@
 //! the shared cache (about 40 s on 2 cores); later runs take seconds.
 
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use explorllm_api::{
     BBox, ExplorationPolicy, Goal, HighLevelAction, Limit, ObjectKind, PluginError, Point,

@@ -3,7 +3,7 @@
 //! are, and replaying them builds every shipped candidate offline — the
 //! path `explorllm policies generate` takes on a fresh clone.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use explorllm_api::TaskKind;
 use explorllm_llm::cassette::{Cassette, CassetteStore, Provenance};
