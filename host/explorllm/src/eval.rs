@@ -228,12 +228,7 @@ impl StepTrace {
             goal_place: label(env.goal().place),
             primitive: d.primitive,
             object: d.object,
-            label: env
-                .perceived()
-                .objects
-                .get(d.object as usize)
-                .map(|o| o.label.clone())
-                .unwrap_or_default(),
+            label: label(Some(d.object)).unwrap_or_default(),
             residual_px: [d.residual.x, d.residual.y],
             position_px: [d.sim.position.x, d.sim.position.y],
             reward: r.reward,
