@@ -129,7 +129,7 @@ const DEFAULT_DETECTOR: &str = "builtin:pixel";
 
 fn repo_root(arg: &Option<PathBuf>) -> PathBuf {
     arg.clone()
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../.."))
+        .unwrap_or_else(explorllm_runtime::plugins_build::repo_root)
 }
 
 /// Runs a `policies` subcommand.
