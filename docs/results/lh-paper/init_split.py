@@ -4,6 +4,8 @@ Recomputes each episode's start as explorllm's TaskSection::train_init does:
 derive_seed(seed, "train-init", episode_index) >> 11, as a 53-bit uniform,
 below ao_fraction -> AO. episodes.csv counts episodes from 1. Checked against the Rust function on
 the first 40 episodes of seed 0 at fraction 0.5 (ANNNNAANNNNAANNAAANA...).
+Runs written since episodes.csv has an `init` column give the start there;
+the recomputed one is then checked against it.
 usage: python3 init_split.py RUN SEED FRACTION [BIN_STEPS]
 """
 import csv, sys
@@ -32,6 +34,9 @@ with open(f"{run}/episodes.csv") as f:
     for r in csv.DictReader(f):
         b = (int(r["step"]) - 1) // bin_steps
         init = "ao" if is_ao(seed, frac, int(r["episode"]) - 1) else "no"
+        if r.get("init") and r["init"] != init:
+            sys.exit(f"episode {r['episode']}: the log says {r['init']}, recomputed {init}")
+        init = r.get("init") or init
         d = bins.setdefault(b, {"no": [0, 0, 0.0], "ao": [0, 0, 0.0]})[init]
         d[0] += 1
         d[1] += int(r["success"])

@@ -159,6 +159,10 @@ pub struct EvalReport {
     /// the actor (`--critic-grid N`; not the paper's protocol).
     #[serde(default)]
     pub critic_grid: Option<u32>,
+    /// How the picks went: first attempts against retries after a miss
+    /// (from the steps of every episode, see [`GraspStats`]).
+    #[serde(default)]
+    pub grasps: GraspStats,
     /// Wall time of the evaluation, seconds.
     pub wall_s: f64,
     /// Every step of every episode, in order (`explorllm eval --trace FILE`
@@ -245,6 +249,76 @@ impl StepTrace {
     }
 }
 
+/// How the picks of an evaluation went.
+///
+/// A pick is a *retry* when the last pick before it in the same episode did
+/// not attach, and a *first attempt* otherwise (the episode's first pick, or
+/// the first after a letter was held). With a deterministic actor and
+/// detector a missed pick changes nothing in the scene, so the next
+/// observation is the same and so is the action: `retries_same_pixel` counts
+/// those, and the success of the mode is then bounded by its first attempts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct GraspStats {
+    /// Picks that were first attempts.
+    pub first_attempts: u32,
+    /// Of those, picks that attached a letter.
+    pub first_attempts_held: u32,
+    /// Picks that followed a missed pick.
+    pub retries: u32,
+    /// Of those, picks that attached a letter.
+    pub retries_held: u32,
+    /// Retries that acted at exactly the pixel of the missed pick before them.
+    pub retries_same_pixel: u32,
+}
+
+impl GraspStats {
+    /// Counts the picks of `trace` (steps in episode order, as
+    /// [`EvalReport::trace`] holds them).
+    pub fn from_trace(trace: &[StepTrace]) -> Self {
+        let mut g = GraspStats::default();
+        // The last pick of the current episode: (episode, attached, pixel).
+        let mut last: Option<(u32, bool, [f32; 2])> = None;
+        for t in trace.iter().filter(|t| t.primitive == Primitive::Pick) {
+            match last {
+                Some((ep, false, px)) if ep == t.episode => {
+                    g.retries += 1;
+                    g.retries_held += u32::from(t.attached);
+                    g.retries_same_pixel += u32::from(px == t.position_px);
+                }
+                _ => {
+                    g.first_attempts += 1;
+                    g.first_attempts_held += u32::from(t.attached);
+                }
+            }
+            last = Some((t.episode, t.attached, t.position_px));
+        }
+        g
+    }
+
+    /// Share of first attempts that attached (0 when there were none).
+    pub fn first_attempt_hold_rate(&self) -> f64 {
+        ratio(self.first_attempts_held, self.first_attempts)
+    }
+
+    /// Share of retries that attached (0 when there were none).
+    pub fn retry_hold_rate(&self) -> f64 {
+        ratio(self.retries_held, self.retries)
+    }
+
+    /// Share of retries at the missed pick's pixel (0 when there were none).
+    pub fn retry_same_pixel_share(&self) -> f64 {
+        ratio(self.retries_same_pixel, self.retries)
+    }
+}
+
+fn ratio(a: u32, b: u32) -> f64 {
+    if b == 0 {
+        0.0
+    } else {
+        f64::from(a) / f64::from(b)
+    }
+}
+
 /// Evaluation episodes that named one letter first.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LetterOutcome {
@@ -257,9 +331,10 @@ pub struct LetterOutcome {
 }
 
 impl EvalReport {
-    /// A Markdown table of this report.
+    /// A Markdown table of this report, and a line on its picks.
     pub fn markdown(&self) -> String {
-        format!(
+        let g = &self.grasps;
+        let table = format!(
             "| method | task | init | colours | letters | detector | episodes | success | low-level err | high-level err | mean return |\n\
              |---|---|---|---|---|---|---|---|---|---|---|\n\
              | {} | {} | {} | {} | {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.3} |\n",
@@ -278,6 +353,15 @@ impl EvalReport {
             self.low_level_error_rate,
             self.high_level_error_rate,
             self.mean_return
+        );
+        format!(
+            "{table}\nPicks: {} first attempts, {:.2} held; {} retries after a missed pick, \
+             {:.2} held, {:.2} at the missed pixel.\n",
+            g.first_attempts,
+            g.first_attempt_hold_rate(),
+            g.retries,
+            g.retry_hold_rate(),
+            g.retry_same_pixel_share()
         )
     }
 }
@@ -528,6 +612,7 @@ pub fn evaluate(
         per_letter,
         stochastic: spec.stochastic && method != Method::Cap,
         critic_grid: None,
+        grasps: GraspStats::from_trace(&trace),
         wall_s: t0.elapsed().as_secs_f64(),
         trace,
     })
@@ -707,4 +792,70 @@ pub fn eval_request(
     }
     rep.critic_grid = req.critic_grid;
     Ok(rep)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pick(episode: u32, step: u32, px: [f32; 2], attached: bool) -> StepTrace {
+        StepTrace {
+            episode,
+            step,
+            command: None,
+            goal_pick: None,
+            goal_place: None,
+            primitive: Primitive::Pick,
+            object: 0,
+            label: "blue letter O".into(),
+            residual_px: [0.0, 0.0],
+            position_px: px,
+            reward: 0.0,
+            error: if attached {
+                StepError::None
+            } else {
+                StepError::LowLevel
+            },
+            attached,
+            suction_fraction: None,
+            success: false,
+        }
+    }
+
+    #[test]
+    fn grasp_stats_tell_first_attempts_from_retries_and_repeats() {
+        let place = |episode, step| StepTrace {
+            primitive: Primitive::Place,
+            ..pick(episode, step, [9.0, 9.0], false)
+        };
+        let trace = vec![
+            // Episode 0: a miss, the same pixel again, another pixel that
+            // holds, a place, then a first attempt that misses.
+            pick(0, 0, [10.0, 10.0], false),
+            pick(0, 1, [10.0, 10.0], false),
+            pick(0, 2, [12.0, 10.0], true),
+            place(0, 3),
+            pick(0, 4, [50.0, 50.0], false),
+            // Episode 1 starts afresh although episode 0 ended on a miss;
+            // a place with nothing held does not end the retry.
+            pick(1, 0, [50.0, 50.0], false),
+            place(1, 1),
+            pick(1, 2, [50.0, 50.0], true),
+        ];
+        let g = GraspStats::from_trace(&trace);
+        assert_eq!(
+            g,
+            GraspStats {
+                first_attempts: 3,
+                first_attempts_held: 0,
+                retries: 3,
+                retries_held: 2,
+                retries_same_pixel: 2,
+            }
+        );
+        assert_eq!(g.first_attempt_hold_rate(), 0.0);
+        assert!((g.retry_hold_rate() - 2.0 / 3.0).abs() < 1e-12);
+        assert!((g.retry_same_pixel_share() - 2.0 / 3.0).abs() < 1e-12);
+        assert_eq!(GraspStats::default().retry_hold_rate(), 0.0);
+    }
 }

@@ -9,9 +9,15 @@ use std::path::{Path, PathBuf};
 use crate::error::{Error, Result};
 
 /// One CSV file with a fixed header whose first column is the step.
+///
+/// Columns added to a log in a later version go at the end of its header. A
+/// run folder written before (its header a leading part of the current one)
+/// is resumed in its own format: its header stays and every row is cut to
+/// its columns, so one file never mixes row lengths.
 pub struct CsvLog {
     path: PathBuf,
     out: BufWriter<File>,
+    columns: usize,
 }
 
 impl CsvLog {
@@ -20,6 +26,7 @@ impl CsvLog {
     pub fn open(path: &Path, header: &[&str], keep_until: Option<u64>) -> Result<Self> {
         let head = header.join(",");
         let mut has_header = false;
+        let mut columns = header.len();
         if path.exists() {
             let text =
                 std::fs::read_to_string(path).map_err(|e| Error::io("cannot read", path, e))?;
@@ -36,7 +43,13 @@ impl CsvLog {
                 crate::checkpoint::write_atomic(path, format!("{head}\n").as_bytes())?;
             } else {
                 let first = lines.first().copied().unwrap_or("");
-                if first != head {
+                let older = first.split(',').collect::<Vec<_>>();
+                let is_older = !first.is_empty()
+                    && older.len() < header.len()
+                    && older[..] == header[..older.len()];
+                if is_older {
+                    columns = older.len();
+                } else if first != head {
                     return Err(Error::Checkpoint {
                         path: path.to_path_buf(),
                         message: format!(
@@ -70,12 +83,21 @@ impl CsvLog {
         Ok(CsvLog {
             path: path.to_path_buf(),
             out,
+            columns,
         })
     }
 
-    /// Appends one row (values already formatted).
+    /// The columns this file has: the header's, or fewer for a log of an
+    /// older version.
+    pub fn columns(&self) -> usize {
+        self.columns
+    }
+
+    /// Appends one row (values already formatted, in the current header's
+    /// order; values beyond an older log's columns are left out).
     pub fn row(&mut self, values: &[String]) -> Result<()> {
-        writeln!(self.out, "{}", values.join(","))
+        let n = values.len().min(self.columns);
+        writeln!(self.out, "{}", values[..n].join(","))
             .map_err(|e| Error::io("cannot write", &self.path, e))
     }
 
@@ -132,6 +154,39 @@ mod tests {
             "the cut row (step `3` of `30,...`) is dropped, not kept as step 3"
         );
         std::fs::write(&p, "other,header\n").unwrap();
+        assert!(CsvLog::open(&p, &header, Some(0)).is_err());
+    }
+
+    /// A log of an older version, whose header lacks the columns added since
+    /// at its end, is resumed in its own format; any other header is refused.
+    #[test]
+    fn an_older_log_keeps_its_columns() {
+        let t = tempfile::tempdir().unwrap();
+        let p = t.path().join("old.csv");
+        std::fs::write(&p, "step,value\n10,a\n20,b\n").unwrap();
+        let header = ["step", "value", "init"];
+        let mut log = CsvLog::open(&p, &header, Some(10)).unwrap();
+        assert_eq!(log.columns(), 2);
+        log.row(&["15".into(), "c".into(), "ao".into()]).unwrap();
+        log.flush().unwrap();
+        assert_eq!(
+            std::fs::read_to_string(&p).unwrap(),
+            "step,value\n10,a\n15,c\n"
+        );
+        // A new file gets every column.
+        let q = t.path().join("new.csv");
+        let mut log = CsvLog::open(&q, &header, None).unwrap();
+        assert_eq!(log.columns(), 3);
+        log.row(&["1".into(), "x".into(), "no".into()]).unwrap();
+        log.flush().unwrap();
+        assert_eq!(
+            std::fs::read_to_string(&q).unwrap(),
+            "step,value,init\n1,x,no\n"
+        );
+        // Not a leading part: refused.
+        std::fs::write(&p, "step,init\n").unwrap();
+        assert!(CsvLog::open(&p, &header, Some(0)).is_err());
+        std::fs::write(&p, "step,value,init,more\n").unwrap();
         assert!(CsvLog::open(&p, &header, Some(0)).is_err());
     }
 }

@@ -2,7 +2,9 @@
 //! (CSV + TensorBoard), periodic evaluation, checkpoints and exact resume.
 //!
 //! A run folder holds `config.toml` (the resolved config), `episodes.csv`
-//! (one row per finished episode), `metrics.csv` (`step,name,value` every
+//! (one row per finished episode: its last step, index from 1, return,
+//! length, success, exploration steps, low- and high-level error steps and
+//! its start, `no` or `ao`), `metrics.csv` (`step,name,value` every
 //! `train.log_every` steps), `eval.csv` (periodic evaluations), `tb/`
 //! (TensorBoard event files), `checkpoints/` and, once finished,
 //! `final.json` (the final evaluations) and `done.json`.
@@ -423,6 +425,7 @@ pub fn train(
             "explore_steps",
             "low_level_errors",
             "high_level_errors",
+            "init",
         ],
         keep.or(Some(0)),
     )?;
@@ -507,6 +510,10 @@ pub fn train(
             env.set_task(task);
         }
         env.reset(ep_seed)?;
+        let init_name = match env.task().init {
+            explorllm_api::InitMode::NoOverlap => "no",
+            explorllm_api::InitMode::AllowOverlap => "ao",
+        };
         let (mut ret, mut len, mut explored, mut lle, mut hle, mut success) =
             (0.0f64, 0u32, 0u32, 0u32, 0u32, false);
         loop {
@@ -671,6 +678,7 @@ pub fn train(
             explored.to_string(),
             lle.to_string(),
             hle.to_string(),
+            init_name.to_string(),
         ])?;
         tb.scalars(
             state.step,

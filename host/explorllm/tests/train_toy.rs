@@ -636,6 +636,19 @@ fn ao_fraction_draws_each_training_start_and_the_extremes_are_no_and_ao() -> any
     let half = run("f05", "ao_fraction = 0.5")?;
     assert_ne!(half, no);
     assert_ne!(half, ao);
+    // episodes.csv names each episode's start, the draw's (episodes count
+    // from 1 in the log, from 0 in the draw).
+    let c = ExperimentConfig::parse(
+        &config_text(0.2, 500, 5).replace("[task]", "[task]\nao_fraction = 0.5"),
+        Path::new("<test>"),
+    )?;
+    for row in &half {
+        let f: Vec<&str> = row.split(',').collect();
+        let k: u64 = f[1].parse()?;
+        let want = c.task.train_init(c.train.seed, k - 1).as_str();
+        assert_eq!(f.last().copied(), Some(want), "{row}");
+    }
+    assert!(no.iter().all(|r| r.ends_with(",no")) && ao.iter().all(|r| r.ends_with(",ao")));
 
     // The draw: a function of the seed and the episode, at the rate asked.
     let c = ExperimentConfig::parse(
@@ -732,6 +745,16 @@ fn the_evaluation_trace_is_every_step_and_agrees_with_the_report() -> anyhow::Re
         if rep.success_rate > 0.0 {
             assert!(attached > 0);
         }
+        // The report's pick counts cover every pick and every hold once.
+        let g = rep.grasps;
+        assert_eq!((g.first_attempts + g.retries) as usize, picks, "{method:?}");
+        assert_eq!(
+            (g.first_attempts_held + g.retries_held) as usize,
+            attached,
+            "{method:?}"
+        );
+        assert!(g.retries_same_pixel <= g.retries);
+        assert!(rep.markdown().contains("first attempts"));
     }
     Ok(())
 }
