@@ -501,19 +501,13 @@ pub fn train(
 
     while state.step < total {
         let ep_seed = derive_seed(config.train.seed, "train-episode", state.episode);
+        let init = config.task.train_init(config.train.seed, state.episode);
         if config.task.ao_fraction.is_some() {
             let mut task = env.task().clone();
-            task.init = config
-                .task
-                .train_init(config.train.seed, state.episode)
-                .mode();
+            task.init = init.mode();
             env.set_task(task);
         }
         env.reset(ep_seed)?;
-        let init_name = match env.task().init {
-            explorllm_api::InitMode::NoOverlap => "no",
-            explorllm_api::InitMode::AllowOverlap => "ao",
-        };
         let (mut ret, mut len, mut explored, mut lle, mut hle, mut success) =
             (0.0f64, 0u32, 0u32, 0u32, 0u32, false);
         loop {
@@ -678,7 +672,7 @@ pub fn train(
             explored.to_string(),
             lle.to_string(),
             hle.to_string(),
-            init_name.to_string(),
+            init.as_str().to_string(),
         ])?;
         tb.scalars(
             state.step,
