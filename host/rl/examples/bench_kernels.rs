@@ -35,13 +35,13 @@ fn main() -> anyhow::Result<()> {
         let cpu = || process_cpu_ns().map_or(0.0, |ns| ns as f64 * 1e-9);
         let t = cpu();
         for _ in 0..reps {
-            forward_eval(var.as_tensor(), crops.clone(), n, &stats, path)?;
+            forward_eval(var.as_tensor(), crops.clone(), n, true, &stats, path)?;
         }
         let eval = (cpu() - t) / reps as f64;
         let (mut fwd, mut bwd) = (0.0, 0.0);
         for _ in 0..reps {
             let t = cpu();
-            let (out, _) = forward_train(var.as_tensor(), crops.clone(), n, true, path)?;
+            let (out, _) = forward_train(var.as_tensor(), crops.clone(), n, true, true, path)?;
             let loss = (&out * &w)?.sum_all()?;
             fwd += cpu() - t;
             let t = cpu();

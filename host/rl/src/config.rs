@@ -78,6 +78,14 @@ pub struct SacConfig {
     pub target_update_interval: usize,
     /// Hidden layers of the actor and of each Q head (paper and SB3: [256, 256]).
     pub net_arch: Vec<usize>,
+    /// The convolution stack ends with the paper's second `MaxPool2` (true,
+    /// the paper and its authors' code: 12 features per crop). False keeps
+    /// the second convolution's 2 × 2 positions, 48 features per crop into
+    /// `Linear(48→12)`: the pool keeps which strokes a crop shows but not
+    /// where, and a residual that lands on a letter's stroke needs the
+    /// where (`docs/results/sh-research/README.md`, "Sampled actions grasp
+    /// no better at the first attempt"). Not the paper's network.
+    pub final_pool: bool,
     /// Adam β₁ (PyTorch: 0.9).
     pub adam_beta1: f64,
     /// Adam β₂ (PyTorch: 0.999).
@@ -107,6 +115,7 @@ impl Default for SacConfig {
             residual_ent_coef_init: None,
             target_update_interval: 1,
             net_arch: vec![256, 256],
+            final_pool: true,
             adam_beta1: 0.9,
             adam_beta2: 0.999,
             adam_eps: 1e-8,

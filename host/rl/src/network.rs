@@ -100,6 +100,9 @@ pub struct AttentionEncoder {
     /// Batch-norm running statistics of the convolution stack.
     pub running: BnStats,
     objects: usize,
+    /// The stack ends with the paper's final max-pool (12 features per
+    /// crop); without it the second layer's 2 × 2 positions are kept (48).
+    pool: bool,
     path: KernelPath,
 }
 
@@ -122,14 +125,16 @@ fn conv_init(init: &mut Init) -> Vec<f32> {
 }
 
 impl AttentionEncoder {
-    /// Creates the encoder for `objects` object slots.
-    pub fn new(init: &mut Init, objects: usize, path: KernelPath) -> Result<Self> {
+    /// Creates the encoder for `objects` object slots; `pool` keeps the
+    /// paper's final max-pool (see [`SacConfig::final_pool`](crate::SacConfig::final_pool)).
+    pub fn new(init: &mut Init, objects: usize, pool: bool, path: KernelPath) -> Result<Self> {
         let conv = conv_init(init);
         let conv = init.add("conv_stack", conv, &[geometry::N_PARAMS])?;
         let f = geometry::FEATURES;
+        let width = if pool { f } else { geometry::FEATURES_UNPOOLED };
         Ok(AttentionEncoder {
             conv,
-            fc1: Linear::new(init, "fc1", f, f, true)?,
+            fc1: Linear::new(init, "fc1", width, f, true)?,
             q: Linear::new(init, "attn.q", TOKEN_DIM, TOKEN_DIM, false)?,
             k: Linear::new(init, "attn.k", TOKEN_DIM, TOKEN_DIM, false)?,
             v: Linear::new(init, "attn.v", TOKEN_DIM, TOKEN_DIM, false)?,
@@ -138,6 +143,7 @@ impl AttentionEncoder {
             fc3: Linear::new(init, "fc3", objects * TOKEN_DIM, ATTENTION_FEATURES, true)?,
             running: BnStats::initial(),
             objects,
+            pool,
             path,
         })
     }
@@ -169,6 +175,7 @@ impl AttentionEncoder {
                     self.conv.as_tensor(),
                     obs.crops.clone(),
                     crops,
+                    self.pool,
                     mode == Mode::Train,
                     self.path,
                 )?;
@@ -179,6 +186,7 @@ impl AttentionEncoder {
                     self.conv.as_tensor(),
                     obs.crops.clone(),
                     crops,
+                    self.pool,
                     &self.running,
                     self.path,
                 )?,
@@ -278,6 +286,8 @@ pub enum EncoderSpec {
     Attention {
         /// Object slots.
         objects: usize,
+        /// The paper's final max-pool of the convolution stack.
+        final_pool: bool,
     },
     /// A flat vector of `dim` values.
     Flat {
@@ -289,9 +299,12 @@ pub enum EncoderSpec {
 impl EncoderSpec {
     fn build(self, init: &mut Init, path: KernelPath) -> Result<Encoder> {
         Ok(match self {
-            EncoderSpec::Attention { objects } => {
-                Encoder::Attention(Box::new(AttentionEncoder::new(init, objects, path)?))
-            }
+            EncoderSpec::Attention {
+                objects,
+                final_pool,
+            } => Encoder::Attention(Box::new(AttentionEncoder::new(
+                init, objects, final_pool, path,
+            )?)),
             EncoderSpec::Flat { dim } => Encoder::Flat(dim),
         })
     }

@@ -313,7 +313,10 @@ impl Sac {
     pub fn with_kernels(cfg: SacConfig, seed: u64, path: KernelPath) -> Result<Self, RlError> {
         cfg.validate().map_err(RlError::Config)?;
         let spec = match cfg.policy {
-            PolicyKind::Attention { objects } => EncoderSpec::Attention { objects },
+            PolicyKind::Attention { objects } => EncoderSpec::Attention {
+                objects,
+                final_pool: cfg.final_pool,
+            },
             PolicyKind::Mlp { obs_dim } => EncoderSpec::Flat { dim: obs_dim },
         };
         let a = cfg.action_dim;

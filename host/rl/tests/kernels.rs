@@ -61,8 +61,16 @@ fn max_pool2(x: &Tensor) -> Result<Tensor> {
     Ok(x.reshape((n, c, h / 2, 2, w / 2, 2))?.max(5)?.max(3)?)
 }
 
-/// The stack from candle's stock ops: conv2d, batch norm, relu, max-pool.
-fn reference(params: &Tensor, crops: &[u8], n: usize, eval: Option<&BnStats>) -> Result<Tensor> {
+/// The stack from candle's stock ops: conv2d, batch norm, relu, max-pool;
+/// without the final pool (`pool = false`) the second layer's `[12][2][2]`
+/// map flattened.
+fn reference(
+    params: &Tensor,
+    crops: &[u8],
+    n: usize,
+    eval: Option<&BnStats>,
+    pool: bool,
+) -> Result<Tensor> {
     let dev = &Device::Cpu;
     let x = Tensor::from_vec(
         crops
@@ -101,7 +109,15 @@ fn reference(params: &Tensor, crops: &[u8], n: usize, eval: Option<&BnStats>) ->
         None => bn_train(&z2, &g2, &be2)?,
         Some(s) => bn_eval(&z2, &g2, &be2, &s.mean2, &s.var2)?,
     };
-    Ok(max_pool2(&y2.relu()?)?.reshape((n, FEATURES))?)
+    if pool {
+        Ok(max_pool2(&y2.relu()?)?.reshape((n, FEATURES))?)
+    } else {
+        Ok(y2.relu()?.reshape((n, FEATURES_UNPOOLED))?)
+    }
+}
+
+fn width(pool: bool) -> usize {
+    if pool { FEATURES } else { FEATURES_UNPOOLED }
 }
 
 /// The op reads crops in the stored phase-plane order.
@@ -125,18 +141,25 @@ fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
 
 #[test]
 fn train_forward_and_gradient_match_stock_candle_ops() -> Result<()> {
+    for pool in [true, false] {
+        train_matches_stock_ops(pool)?;
+    }
+    Ok(())
+}
+
+fn train_matches_stock_ops(pool: bool) -> Result<()> {
     let n = 37; // not a multiple of the chunk size
     let (crops, p) = random_case(n, 1);
     let dev = &Device::Cpu;
     let mut rng = ChaCha8Rng::seed_from_u64(2);
-    let weights: Vec<f32> = (0..n * FEATURES)
+    let weights: Vec<f32> = (0..n * width(pool))
         .map(|_| rng.random_range(-1.0..1.0))
         .collect();
-    let wt = Tensor::from_vec(weights, (n, FEATURES), dev)?;
+    let wt = Tensor::from_vec(weights, (n, width(pool)), dev)?;
     let phase = to_phase(&crops);
 
     let pv = Var::from_vec(p.clone(), N_PARAMS, dev)?;
-    let r = reference(pv.as_tensor(), &crops, n, None)?;
+    let r = reference(pv.as_tensor(), &crops, n, None, pool)?;
     let rg = (&r * &wt)?.sum_all()?.backward()?;
     let r_grad = rg
         .get(pv.as_tensor())
@@ -145,9 +168,13 @@ fn train_forward_and_gradient_match_stock_candle_ops() -> Result<()> {
 
     for path in [KernelPath::Scalar, KernelPath::Auto] {
         let kv = Var::from_vec(p.clone(), N_PARAMS, dev)?;
-        let (out, stats) = forward_train(kv.as_tensor(), phase.clone(), n, true, path)?;
+        let (out, stats) = forward_train(kv.as_tensor(), phase.clone(), n, pool, true, path)?;
+        assert_eq!(out.dims(), [n, width(pool)]);
         let d = max_abs_diff(&out.flatten_all()?.to_vec1()?, &r.flatten_all()?.to_vec1()?);
-        assert!(d < 1e-4, "{path:?}: forward differs from stock ops by {d}");
+        assert!(
+            d < 1e-4,
+            "{path:?}, pool {pool}: forward differs from stock ops by {d}"
+        );
         assert_eq!(stats.n1, n * 144);
         let kg = (&out * &wt)?.sum_all()?.backward()?;
         let k_grad = kg
@@ -177,7 +204,7 @@ fn train_forward_and_gradient_match_stock_candle_ops() -> Result<()> {
         }
         assert!(
             d < 1e-3 * scale.max(1.0),
-            "{path:?}: gradient differs by {d} (scale {scale})"
+            "{path:?}, pool {pool}: gradient differs by {d} (scale {scale})"
         );
     }
     Ok(())
@@ -198,12 +225,17 @@ fn eval_forward_matches_stock_candle_ops() -> Result<()> {
         stats.mean2[c] = -0.05 * c as f32;
         stats.var2[c] = 0.8 + 0.05 * c as f32;
     }
-    let r = reference(&pt, &crops, n, Some(&stats))?;
-    let crops = to_phase(&crops);
-    for path in [KernelPath::Scalar, KernelPath::Auto] {
-        let out = forward_eval(&pt, crops.clone(), n, &stats, path)?;
-        let d = max_abs_diff(&out.flatten_all()?.to_vec1()?, &r.flatten_all()?.to_vec1()?);
-        assert!(d < 1e-4, "{path:?}: eval forward differs by {d}");
+    let phase = to_phase(&crops);
+    for pool in [true, false] {
+        let r = reference(&pt, &crops, n, Some(&stats), pool)?;
+        for path in [KernelPath::Scalar, KernelPath::Auto] {
+            let out = forward_eval(&pt, phase.clone(), n, pool, &stats, path)?;
+            let d = max_abs_diff(&out.flatten_all()?.to_vec1()?, &r.flatten_all()?.to_vec1()?);
+            assert!(
+                d < 1e-4,
+                "{path:?}, pool {pool}: eval forward differs by {d}"
+            );
+        }
     }
     Ok(())
 }
@@ -211,25 +243,39 @@ fn eval_forward_matches_stock_candle_ops() -> Result<()> {
 /// Central finite differences of the op itself (f32, so a loose tolerance).
 #[test]
 fn gradient_matches_finite_differences() -> Result<()> {
+    for pool in [true, false] {
+        finite_differences(pool)?;
+    }
+    Ok(())
+}
+
+fn finite_differences(pool: bool) -> Result<()> {
     let n = 6;
     let (crops, p) = random_case(n, 5);
     let crops = Arc::new(crops);
     let dev = &Device::Cpu;
     let mut rng = ChaCha8Rng::seed_from_u64(6);
-    let weights: Vec<f32> = (0..n * FEATURES)
+    let weights: Vec<f32> = (0..n * width(pool))
         .map(|_| rng.random_range(-1.0..1.0))
         .collect();
-    let wt = Tensor::from_vec(weights, (n, FEATURES), dev)?;
+    let wt = Tensor::from_vec(weights, (n, width(pool)), dev)?;
     let loss = |p: &[f32]| -> Result<f64> {
         let t = Tensor::from_vec(p.to_vec(), N_PARAMS, dev)?;
-        let (out, _) = forward_train(&t, crops.clone(), n, false, KernelPath::Auto)?;
+        let (out, _) = forward_train(&t, crops.clone(), n, pool, false, KernelPath::Auto)?;
         let o = out.to_dtype(candle_core::DType::F64)?;
         Ok((o * wt.to_dtype(candle_core::DType::F64)?)?
             .sum_all()?
             .to_scalar::<f64>()?)
     };
     let kv = Var::from_vec(p.clone(), N_PARAMS, dev)?;
-    let (out, _) = forward_train(kv.as_tensor(), crops.clone(), n, true, KernelPath::Auto)?;
+    let (out, _) = forward_train(
+        kv.as_tensor(),
+        crops.clone(),
+        n,
+        pool,
+        true,
+        KernelPath::Auto,
+    )?;
     let g = (&out * &wt)?
         .sum_all()?
         .backward()?
@@ -260,7 +306,7 @@ fn gradient_matches_finite_differences() -> Result<()> {
         let tol = 3e-2 * fd.abs().max(an.abs()).max(0.05);
         assert!(
             (fd - an).abs() < tol,
-            "param {i}: finite difference {fd}, analytic {an}"
+            "pool {pool}, param {i}: finite difference {fd}, analytic {an}"
         );
     }
     let _ = D::Minus1;
@@ -279,7 +325,14 @@ fn results_do_not_depend_on_thread_count() -> Result<()> {
         pool.install(|| {
             let dev = &Device::Cpu;
             let kv = Var::from_vec(p.clone(), N_PARAMS, dev)?;
-            let (out, _) = forward_train(kv.as_tensor(), crops.clone(), n, true, KernelPath::Auto)?;
+            let (out, _) = forward_train(
+                kv.as_tensor(),
+                crops.clone(),
+                n,
+                true,
+                true,
+                KernelPath::Auto,
+            )?;
             let g = out
                 .sqr()?
                 .sum_all()?

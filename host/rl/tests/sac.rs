@@ -314,7 +314,40 @@ fn resume_from_checkpoint_equals_an_uninterrupted_run() -> Result<()> {
         residual_target_entropy: Some(-1.0),
         residual_ent_coef_init: Some(0.2),
         ..attention_cfg()
+    })?;
+    // Without the final pool of the convolution stack.
+    resume_equals_uninterrupted(SacConfig {
+        final_pool: false,
+        ..attention_cfg()
     })
+}
+
+/// Without the final pool each crop gives the second convolution's 12
+/// channels at its 2 × 2 positions: `fc1` takes 48 inputs instead of 12,
+/// in the actor's and the critic's encoder alike, and nothing else changes.
+/// A checkpoint of the one network is refused by the other, by name.
+#[test]
+fn without_the_final_pool_fc1_takes_the_four_positions() -> Result<()> {
+    let pooled = Sac::new(attention_cfg(), 3)?;
+    let cfg = SacConfig {
+        final_pool: false,
+        ..attention_cfg()
+    };
+    let mut open = Sac::new(cfg.clone(), 3)?;
+    let (pa, pc) = pooled.num_parameters();
+    let (oa, oc) = open.num_parameters();
+    assert_eq!((oa - pa, oc - pc), (36 * 12, 36 * 12));
+    fill_attention(&mut open, 20, 1)?;
+    let m = open.train(3)?;
+    assert!(m.iter().all(|m| m.value.is_finite()), "{m:?}");
+    let dir = tempfile::tempdir()?;
+    checkpoint::save(&open, dir.path())?;
+    let mut other = Sac::new(attention_cfg(), 3)?;
+    let e = checkpoint::load(&mut other, dir.path())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("final_pool"), "{e}");
+    Ok(())
 }
 
 fn resume_equals_uninterrupted(cfg: SacConfig) -> Result<()> {

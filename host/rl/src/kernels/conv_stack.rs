@@ -1,5 +1,7 @@
 //! The fused convolution stack as a candle custom op: conv → batch norm →
 //! ReLU → max-pool, twice, for every crop of a batch, forward and backward.
+//! Without the final pool (`pool = false`) the op returns the second
+//! layer's 12 channels at each of its 2 × 2 positions (48 per crop).
 //!
 //! candle's stock CPU conv2d and elementwise ops are 10–20× slower than
 //! PyTorch on these shapes (DESIGN.md §6), so the whole stack is one op over
@@ -293,6 +295,18 @@ fn conv2_forward(plan: &Plan, m1: &[f32], z2: &mut [f32]) {
     }
 }
 
+/// Second batch norm and ReLU of one crop, every position kept
+/// (`out[co·4 + q]`, the layout of `z2`).
+#[inline(always)]
+fn bn_relu2(z2: &[f32], bn: &Affine<C2>, out: &mut [f32]) {
+    for co in 0..C2 {
+        for q in 0..Q2 {
+            let i = co * Q2 + q;
+            out[i] = (z2[i] * bn.scale[co] + bn.shift[co]).max(0.0);
+        }
+    }
+}
+
 /// Second batch norm, ReLU and the final 2 × 2 max-pool of one crop.
 #[inline(always)]
 fn pool2(z2: &[f32], bn: &Affine<C2>, out: &mut [f32], arg2: &mut [u8]) {
@@ -360,10 +374,12 @@ struct Saved {
     m1: Scratch<f32>,
     /// Second-convolution outputs `[n][12][4]`.
     z2: Scratch<f32>,
-    /// The op's output `[n][12]`.
+    /// The op's output `[n][12]`, or `[n][48]` without the final pool.
     out: Vec<f32>,
-    /// Position of each output's maximum in `z2` `[n][12]`.
+    /// Position of each output's maximum in `z2` `[n][12]` (final pool only).
     arg2: Scratch<u8>,
+    /// The final pool was applied.
+    pool: bool,
     bn1: Affine<C1>,
     bn2: Affine<C2>,
 }
@@ -377,10 +393,12 @@ pub enum BnMode {
     Eval(BnStats),
 }
 
-/// The custom op: input = the flat parameters, output = `[crops, 12]`.
+/// The custom op: input = the flat parameters, output = `[crops, 12]`
+/// (`[crops, 48]` without the final pool).
 struct ConvStackOp {
     crops: Arc<Vec<u8>>,
     n: usize,
+    pool: bool,
     mode: BnMode,
     path: KernelPath,
     keep: bool,
@@ -423,11 +441,21 @@ struct StageB<'a> {
 }
 
 impl ConvStackOp {
+    /// Features per crop of the output.
+    fn width(&self) -> usize {
+        if self.pool {
+            FEATURES
+        } else {
+            FEATURES_UNPOOLED
+        }
+    }
+
     fn run_eval(&self, plan: &Plan, stats: &BnStats) -> Vec<f32> {
         let bn1 = Affine::new(&stats.mean1, &stats.var1, &plan.g1, &plan.be1);
         let bn2 = Affine::new(&stats.mean2, &stats.var2, &plan.g2, &plan.be2);
-        let mut out = vec![0.0f32; self.n * FEATURES];
-        out.par_chunks_mut(CHUNK * FEATURES)
+        let width = self.width();
+        let mut out = vec![0.0f32; self.n * width];
+        out.par_chunks_mut(CHUNK * width)
             .enumerate()
             .for_each(|(ci, out)| {
                 with_simd(
@@ -447,12 +475,12 @@ impl ConvStackOp {
                             conv1::forward(&plan.conv1, &planes, &mut z1, plan.path);
                             pool1(&z1, &bn1, &mut m1, &mut arg1);
                             conv2_forward(plan, &m1, &mut z2);
-                            pool2(
-                                &z2,
-                                &bn2,
-                                &mut out[j * FEATURES..(j + 1) * FEATURES],
-                                &mut arg2,
-                            );
+                            let out = &mut out[j * width..(j + 1) * width];
+                            if self.pool {
+                                pool2(&z2, &bn2, out, &mut arg2);
+                            } else {
+                                bn_relu2(&z2, &bn2, out);
+                            }
                         }
                     },
                 )
@@ -552,20 +580,23 @@ impl ConvStackOp {
         let (mean2, var2) = finish_stats(stage_b.iter().map(|c| (&c.s2, &c.ss2)), n2);
         drop(stage_b);
         let bn2 = Affine::new(&mean2, &var2, &plan.g2, &plan.be2);
-        // Stage C: normalise, ReLU, final pool.
-        let mut out = vec![0.0f32; n * FEATURES];
+        // Stage C: normalise, ReLU, final pool (or every position kept).
+        let width = self.width();
+        let pool = self.pool;
+        let mut out = vec![0.0f32; n * width];
         let mut arg2 = Scratch::<u8>::uninit(n * FEATURES);
-        out.par_chunks_mut(CHUNK * FEATURES)
+        out.par_chunks_mut(CHUNK * width)
             .zip(arg2.par_chunks_mut(CHUNK * FEATURES))
             .zip(z2.par_chunks(CHUNK * C2 * Q2))
             .for_each(|((out, arg2), z2)| {
-                for j in 0..out.len() / FEATURES {
-                    pool2(
-                        &z2[j * C2 * Q2..(j + 1) * C2 * Q2],
-                        &bn2,
-                        &mut out[j * FEATURES..(j + 1) * FEATURES],
-                        &mut arg2[j * FEATURES..(j + 1) * FEATURES],
-                    );
+                for j in 0..out.len() / width {
+                    let z2 = &z2[j * C2 * Q2..(j + 1) * C2 * Q2];
+                    let out = &mut out[j * width..(j + 1) * width];
+                    if pool {
+                        pool2(z2, &bn2, out, &mut arg2[j * FEATURES..(j + 1) * FEATURES]);
+                    } else {
+                        bn_relu2(z2, &bn2, out);
+                    }
                 }
             });
         *self.batch.lock().expect("batch stats lock") = Some(BatchStats {
@@ -589,6 +620,7 @@ impl ConvStackOp {
                 z2,
                 out: out.clone(),
                 arg2,
+                pool,
                 bn1,
                 bn2,
             });
@@ -656,7 +688,7 @@ impl CustomOp1 for ConvStackOp {
             BnMode::Eval(stats) => self.run_eval(&plan, stats),
             BnMode::Train => self.run_train(plan),
         };
-        Ok((CpuStorage::F32(out), Shape::from((self.n, FEATURES))))
+        Ok((CpuStorage::F32(out), Shape::from((self.n, self.width()))))
     }
 
     fn bwd(
@@ -715,14 +747,17 @@ fn backward(saved: &Saved, crops: &[u8], g: &[f32]) -> Vec<f32> {
         z2,
         out,
         arg2,
+        pool,
         bn1,
         bn2,
     } = saved;
     let n = *n;
+    let pool = *pool;
     let n_chunks = n.div_ceil(CHUNK);
     let mut parts: Vec<ChunkBwd> = (0..n_chunks).map(|_| ChunkBwd::default()).collect();
     // Stage D: final pool and ReLU backward; statistics for the second batch norm.
-    // dy2 is zero except at each output's maximum.
+    // With the pool, dy2 is zero except at each output's maximum; without,
+    // every position whose ReLU was on passes its gradient.
     let mut dy2 = Scratch::<f32>::zeroed(n * C2 * Q2);
     parts
         .par_iter_mut()
@@ -731,14 +766,21 @@ fn backward(saved: &Saved, crops: &[u8], g: &[f32]) -> Vec<f32> {
         .for_each(|(ci, (b, dy2))| {
             for (j, i) in chunk_range(ci, n).enumerate() {
                 for co in 0..C2 {
-                    let f = i * FEATURES + co;
-                    if out[f] > 0.0 {
-                        let q = arg2[f] as usize;
-                        let d = g[f];
-                        dy2[j * C2 * Q2 + co * Q2 + q] = d;
-                        let xh = (z2[i * C2 * Q2 + co * Q2 + q] - bn2.mean[co]) * bn2.inv_std[co];
-                        b.sd2[co] += f64::from(d);
-                        b.sdx2[co] += f64::from(d) * f64::from(xh);
+                    for q in 0..Q2 {
+                        let (f, on) = if pool {
+                            let f = i * FEATURES + co;
+                            (f, arg2[f] as usize == q)
+                        } else {
+                            (i * FEATURES_UNPOOLED + co * Q2 + q, true)
+                        };
+                        if on && out[f] > 0.0 {
+                            let d = g[f];
+                            dy2[j * C2 * Q2 + co * Q2 + q] = d;
+                            let xh =
+                                (z2[i * C2 * Q2 + co * Q2 + q] - bn2.mean[co]) * bn2.inv_std[co];
+                            b.sd2[co] += f64::from(d);
+                            b.sdx2[co] += f64::from(d) * f64::from(xh);
+                        }
                     }
                 }
             }
@@ -936,11 +978,13 @@ fn sum_parts<'a, const N: usize>(
 /// the op keeps its intermediates and candle's backward reaches `params`;
 /// without, it is a forward only (SB3 runs its actor in training mode under
 /// `no_grad` for the next observations). Returns the `[crops, 12]` features
-/// and the batch statistics for the running-statistics update.
+/// (`[crops, 48]` without the final pool, `pool = false`) and the batch
+/// statistics for the running-statistics update.
 pub fn forward_train(
     params: &Tensor,
     crops: Arc<Vec<u8>>,
     n: usize,
+    pool: bool,
     track_grad: bool,
     path: KernelPath,
 ) -> candle_core::Result<(Tensor, BatchStats)> {
@@ -948,6 +992,7 @@ pub fn forward_train(
     let op = ConvStackOp {
         crops,
         n,
+        pool,
         mode: BnMode::Train,
         path,
         keep: track_grad,
@@ -968,17 +1013,19 @@ pub fn forward_train(
 }
 
 /// Runs the stack in evaluation mode with the given running statistics; no
-/// gradient flows to `params`.
+/// gradient flows to `params`. `pool` as in [`forward_train`].
 pub fn forward_eval(
     params: &Tensor,
     crops: Arc<Vec<u8>>,
     n: usize,
+    pool: bool,
     stats: &BnStats,
     path: KernelPath,
 ) -> candle_core::Result<Tensor> {
     let op = ConvStackOp {
         crops,
         n,
+        pool,
         mode: BnMode::Eval(stats.clone()),
         path,
         keep: false,

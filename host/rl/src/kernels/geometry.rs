@@ -53,6 +53,9 @@ pub const Q2: usize = H2 * H2;
 pub const TAPS2: usize = C1 * K2 * K2;
 /// Features per crop after the second max-pool (2 × 2 → 1).
 pub const FEATURES: usize = C2;
+/// Features per crop without the final pool: the second convolution's 12
+/// channels at each of its 2 × 2 positions, channel-major (`[co][q]`).
+pub const FEATURES_UNPOOLED: usize = C2 * Q2;
 
 /// Offset of the first convolution's weight `[6][4][5][5]` (PyTorch order).
 pub const OFF_W1: usize = 0;
