@@ -131,7 +131,7 @@ impl AttentionEncoder {
         let conv = conv_init(init);
         let conv = init.add("conv_stack", conv, &[geometry::N_PARAMS])?;
         let f = geometry::FEATURES;
-        let width = if pool { f } else { geometry::FEATURES_UNPOOLED };
+        let width = geometry::features(pool);
         Ok(AttentionEncoder {
             conv,
             fc1: Linear::new(init, "fc1", width, f, true)?,

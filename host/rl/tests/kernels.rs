@@ -117,7 +117,7 @@ fn reference(
 }
 
 fn width(pool: bool) -> usize {
-    if pool { FEATURES } else { FEATURES_UNPOOLED }
+    features(pool)
 }
 
 /// The op reads crops in the stored phase-plane order.

@@ -443,11 +443,7 @@ struct StageB<'a> {
 impl ConvStackOp {
     /// Features per crop of the output.
     fn width(&self) -> usize {
-        if self.pool {
-            FEATURES
-        } else {
-            FEATURES_UNPOOLED
-        }
+        features(self.pool)
     }
 
     fn run_eval(&self, plan: &Plan, stats: &BnStats) -> Vec<f32> {

@@ -57,6 +57,12 @@ pub const FEATURES: usize = C2;
 /// channels at each of its 2 × 2 positions, channel-major (`[co][q]`).
 pub const FEATURES_UNPOOLED: usize = C2 * Q2;
 
+/// Features per crop of the stack's output: [`FEATURES`] with the final
+/// pool, [`FEATURES_UNPOOLED`] without.
+pub const fn features(pool: bool) -> usize {
+    if pool { FEATURES } else { FEATURES_UNPOOLED }
+}
+
 /// Offset of the first convolution's weight `[6][4][5][5]` (PyTorch order).
 pub const OFF_W1: usize = 0;
 /// Offset of the first convolution's bias `[6]`.
