@@ -6,6 +6,7 @@
 
 mod eval_cmd;
 mod frames_cmd;
+mod grasp_fit_cmd;
 mod perception_cmd;
 mod plugins_cmd;
 mod policies_cmd;
@@ -49,6 +50,8 @@ enum Command {
     Eval(eval_cmd::EvalArgs),
     /// The critic's Q over the pick residual against the actor's mode (PNG per scene).
     Qmap(qmap_cmd::QmapArgs),
+    /// Fit the config's critic to where the suction cup holds (no RL): capacity against signal.
+    GraspFit(grasp_fit_cmd::GraspFitArgs),
     /// Train over a grid of epsilon values and seeds (local workers or Slurm).
     Sweep(sweep_cmd::SweepArgs),
     /// Tables and curves of a sweep folder.
@@ -97,6 +100,7 @@ fn main() -> std::process::ExitCode {
         Command::Eval(args) => eval_cmd::run(args),
         Command::Frames(args) => frames_cmd::run(args),
         Command::Qmap(args) => qmap_cmd::run(args),
+        Command::GraspFit(args) => grasp_fit_cmd::run(args),
         Command::Sweep(args) => sweep_cmd::run(args),
         Command::Report(args) => sweep_cmd::report(args),
         Command::Bench(BenchCommand::Env(args)) => sim_cmd::bench_env(args),

@@ -311,3 +311,77 @@ fn quick_example_generates_trains_and_evaluates() {
     ]);
     assert!(e.contains("not above the run's 300 steps"), "{e}");
 }
+
+/// `grasp-fit` on the quick config: labelled picks into the real SAC,
+/// a curve with one point per `--every`, a falling critic loss, and
+/// held-out counts that add up. A learner that is not the built-in SAC is
+/// refused by name.
+#[test]
+fn grasp_fit_fits_the_critic_to_the_suction_rule() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("grasp-fit");
+    let rep = last_json(&explorllm(&[
+        "grasp-fit",
+        "examples/sh-quick.toml",
+        "--scenes",
+        "24",
+        "--residuals",
+        "8",
+        "--updates",
+        "120",
+        "--every",
+        "60",
+        "--test-scenes",
+        "6",
+        "--grid",
+        "9",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]));
+    assert_eq!(rep["grasp_source"], "simulator", "{rep}");
+    let picks = rep["picks"].as_u64().unwrap();
+    let held = rep["picks_held"].as_u64().unwrap();
+    // Eight picks per scene whose letter was detected.
+    assert!(
+        picks > 0 && picks <= 24 * 8 && picks.is_multiple_of(8),
+        "{rep}"
+    );
+    assert!(
+        held > 0 && held < picks,
+        "random residuals both hold and miss: {rep}"
+    );
+    let curve = std::fs::read_to_string(out.join("curve.jsonl")).unwrap();
+    let points: Vec<serde_json::Value> = curve
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(points.len(), 2, "{curve}");
+    assert_eq!(points[1]["updates"], 120);
+    let loss = |p: &serde_json::Value| p["critic_loss"].as_f64().unwrap();
+    assert!(
+        loss(&points[1]) < loss(&points[0]),
+        "the critic loss falls: {curve}"
+    );
+    let last = &rep["last"];
+    let by_letter: u64 = last["per_letter"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| l["scenes"].as_u64().unwrap())
+        .sum();
+    assert_eq!(by_letter, last["all"]["scenes"].as_u64().unwrap());
+    assert!(by_letter > 0 && by_letter <= 6, "{rep}");
+    for k in ["chance", "best_holds", "mode_holds", "accuracy"] {
+        let v = last["all"][k].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&v), "{k} = {v}");
+    }
+    let chance = last["all"]["chance"].as_f64().unwrap();
+    assert!(chance > 0.0 && chance < 1.0, "{rep}");
+    let png = std::fs::read(out.join("curve.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    assert!(out.join("summary.json").is_file());
+
+    let e = explorllm_refused(&["grasp-fit", "examples/toy-quick.toml", "--quiet"]);
+    assert!(e.contains("built-in SAC"), "{e}");
+}

@@ -28,6 +28,7 @@ pub mod eval;
 pub mod explore;
 pub mod extend;
 pub mod frames;
+pub mod grasp_fit;
 pub mod logs;
 pub mod perception;
 pub mod planner;

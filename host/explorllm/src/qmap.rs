@@ -191,6 +191,88 @@ impl Suction {
     }
 }
 
+/// Answers where the suction cup would hold on a detected object.
+///
+/// With the built-in tabletop, a second copy of the simulator replays each
+/// scene (reset is a function of the seed) and runs its own suction probe:
+/// the answer is exact. Other simulators get the estimate from the crop's
+/// height channel with the tabletop's footprint rule ([`Suction`]).
+pub(crate) struct GraspOracle {
+    twin: Option<explorllm_sim::RapierTabletop>,
+    suction: Suction,
+    what: &'static str,
+}
+
+impl GraspOracle {
+    /// The oracle for the run's simulator; `what` names the command in errors.
+    pub(crate) fn new(config: &ExperimentConfig, what: &'static str) -> Result<GraspOracle> {
+        let settings = sim_settings(config)?;
+        let suction = Suction::of(&settings);
+        let twin = match &config.sim.plugin {
+            PluginSpec::Builtin(name) if name == "rapier-tabletop" => Some(
+                explorllm_sim::RapierTabletop::with_settings(settings)
+                    .map_err(|e| Error::Usage(format!("the simulator for {what}: {e}")))?,
+            ),
+            _ => None,
+        };
+        Ok(GraspOracle {
+            twin,
+            suction,
+            what,
+        })
+    }
+
+    /// Replays the scene of `seed` (call it after the environment's reset
+    /// with the same seed and task).
+    pub(crate) fn reset(&mut self, seed: u64, task: &explorllm_api::TaskConfig) -> Result<()> {
+        if let Some(t) = self.twin.as_mut() {
+            t.reset_episode(seed, task)
+                .map_err(|e| Error::Usage(format!("the simulator for {}: {e}", self.what)))?;
+        }
+        Ok(())
+    }
+
+    /// Would a pick of slot `obj` at residual `(rx, ry)` px from its
+    /// detected centre hold? Suction attaches only to letters.
+    pub(crate) fn holds(
+        &self,
+        perceived: &explorllm_perception::Perceived,
+        obj: usize,
+        rx: f32,
+        ry: f32,
+    ) -> bool {
+        if perceived.objects[obj].kind != ObjectKind::Letter {
+            return false;
+        }
+        let centre = perceived.objects[obj].centre;
+        match self.twin.as_ref() {
+            Some(t) => {
+                let (wx, wy) = t.camera().to_world(centre.x + rx, centre.y + ry);
+                t.probe(wx, wy).is_some_and(|p| {
+                    p.object == Some(obj) && p.fraction > t.settings().suction_threshold
+                })
+            }
+            None => {
+                let (ox, oy) = perceived.crop_origins[obj];
+                self.suction.holds(
+                    &perceived.crops[obj],
+                    centre.x + rx - ox as f32,
+                    centre.y + ry - oy as f32,
+                )
+            }
+        }
+    }
+
+    /// `simulator` (exact) or `crop-estimate`.
+    pub(crate) fn source(&self) -> &'static str {
+        if self.twin.is_some() {
+            "simulator"
+        } else {
+            "crop-estimate"
+        }
+    }
+}
+
 fn png_err(path: &Path, e: impl std::fmt::Display) -> Error {
     Error::io(
         "cannot draw the Q map",
@@ -371,19 +453,8 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
             )
         })?,
     };
-    let settings = sim_settings(&config)?;
-    let suction = Suction::of(&settings);
     let task = eval_task(&config, req.task, req.init);
-    // With the built-in tabletop, a second copy of the simulator replays each
-    // scene (reset is a function of the seed) and answers exactly where the
-    // cup would hold; other simulators get the estimate from the crop.
-    let mut twin = match &config.sim.plugin {
-        PluginSpec::Builtin(name) if name == "rapier-tabletop" => Some(
-            explorllm_sim::RapierTabletop::with_settings(settings)
-                .map_err(|e| Error::Usage(format!("the simulator for qmap: {e}")))?,
-        ),
-        _ => None,
-    };
+    let mut oracle = GraspOracle::new(&config, "qmap")?;
     let mut env = build_env(&config, registry, task.clone(), &detector)?;
     std::fs::create_dir_all(&req.out)
         .map_err(|e| Error::io("cannot create", req.out.clone(), e))?;
@@ -393,10 +464,7 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
     for k in 0..req.episodes {
         let scene_seed = derive_seed(req.seed, "eval-episode", u64::from(k));
         env.reset(scene_seed)?;
-        if let Some(t) = twin.as_mut() {
-            t.reset_episode(scene_seed, &task)
-                .map_err(|e| Error::Usage(format!("the simulator for qmap: {e}")))?;
-        }
+        oracle.reset(scene_seed, &task)?;
         let perceived = env.perceived().clone();
         let goal = env.goal();
         let probe0 = sac
@@ -418,25 +486,7 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
         let centre = perceived.objects[obj].centre;
         let (ox, oy) = perceived.crop_origins[obj];
         let to_crop = |rx: f32, ry: f32| (centre.x + rx - ox as f32, centre.y + ry - oy as f32);
-        // Suction attaches only to letters: a bowl never holds.
-        let is_letter = perceived.objects[obj].kind == ObjectKind::Letter;
-        let holds = |rx: f32, ry: f32| -> bool {
-            if !is_letter {
-                return false;
-            }
-            match twin.as_ref() {
-                Some(t) => {
-                    let (wx, wy) = t.camera().to_world(centre.x + rx, centre.y + ry);
-                    t.probe(wx, wy).is_some_and(|p| {
-                        p.object == Some(obj) && p.fraction > t.settings().suction_threshold
-                    })
-                }
-                None => {
-                    let (u, v) = to_crop(rx, ry);
-                    suction.holds(crop, u, v)
-                }
-            }
-        };
+        let holds = |rx: f32, ry: f32| oracle.holds(&perceived, obj, rx, ry);
         let grasp: Vec<bool> = (0..g * g)
             .map(|i| {
                 holds(
@@ -555,12 +605,7 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
         scenes: req.episodes,
         right_picks: scenes.iter().filter(|s| s.right_pick).count() as u32,
         per_letter: per_letter(&scenes),
-        grasp_source: if twin.is_some() {
-            "simulator"
-        } else {
-            "crop-estimate"
-        }
-        .into(),
+        grasp_source: oracle.source().into(),
         out: req.out.display().to_string(),
     })
 }
