@@ -106,7 +106,7 @@ pub struct FitPoint {
 pub struct GraspFitReport {
     /// The config whose network was fitted.
     pub config: String,
-    /// `final_pool` and `crop_scale` as the run sets them (network and crop).
+    /// `final_pool`, `shared_encoder` and `crop_scale` as the config sets them.
     pub network: String,
     /// Labelled picks in the buffer, and how many of them hold.
     pub picks: u32,
@@ -187,8 +187,9 @@ pub fn grasp_fit(
     let mut sac = crate::builtins::sac_from_settings(&config.algorithm.settings_text(&settings))
         .map_err(|e| Error::plugin("builtin:sac (grasp-fit)", e))?;
     let network = format!(
-        "final_pool = {}, crop_scale = {}",
+        "final_pool = {}, shared_encoder = {}, crop_scale = {}",
         sac.config().final_pool,
+        sac.config().shared_encoder,
         config
             .perception
             .settings

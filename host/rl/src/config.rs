@@ -86,6 +86,19 @@ pub struct SacConfig {
     /// where (`docs/results/sh-research/README.md`, "Sampled actions grasp
     /// no better at the first attempt"). Not the paper's network.
     pub final_pool: bool,
+    /// The actor's head reads the critic's encoder features, detached, and
+    /// the actor's own encoder is left unused (false: the paper, SB3's
+    /// `share_features_extractor = False` default for SAC, each network with
+    /// its own encoder). True is the encoder sharing of SAC-AE (Yarats et
+    /// al., 2019) and DrQ (Kostrikov et al., 2020): the convolutions learn
+    /// from the critic's loss alone, and the actor's gradient stops at its
+    /// head. Measured with `explorllm grasp-fit` and α₀ = 1: it does not make
+    /// the actor follow a critic that already knows where the suction holds
+    /// (the mode stayed at the crop's centre through 6 000 updates); what
+    /// holds the actor there is the entropy coefficients' slow fall
+    /// (`docs/results/sh-research/README.md`, "What the network can learn").
+    /// Not the paper's network.
+    pub shared_encoder: bool,
     /// Adam β₁ (PyTorch: 0.9).
     pub adam_beta1: f64,
     /// Adam β₂ (PyTorch: 0.999).
@@ -116,6 +129,7 @@ impl Default for SacConfig {
             target_update_interval: 1,
             net_arch: vec![256, 256],
             final_pool: true,
+            shared_encoder: false,
             adam_beta1: 0.9,
             adam_beta2: 0.999,
             adam_eps: 1e-8,

@@ -491,7 +491,12 @@ impl Sac {
     /// on it in evaluation mode.
     fn actor_head_eval(&mut self, rec: &ObsRecord) -> Result<(ObsBatch, ActorTape), RlError> {
         let batch = obs::batch_from_rows(rec.crops.clone(), &rec.floats, 1, self.objects())?;
-        let f = self.actor.features(&batch, Mode::Eval)?.detach();
+        let f = if self.cfg.shared_encoder {
+            self.critic.features(&batch, Mode::Eval)?
+        } else {
+            self.actor.features(&batch, Mode::Eval)?
+        }
+        .detach();
         let head = self.actor.head(&f)?;
         Ok((batch, head))
     }
@@ -679,17 +684,28 @@ impl Sac {
         // so they run side by side; running statistics are then updated in
         // SB3's order (actor: observations, then next observations; critic:
         // observations). Noise is drawn afterwards in SB3's order.
+        // With a shared encoder the actor's two forwards read the critic's
+        // encoder instead (no gradient, the critic's running statistics
+        // untouched) and its head waits for the critic's features below.
+        let shared = self.cfg.shared_encoder;
         let (actor, critic, target) = (&self.actor, &self.critic, &self.critic_target);
         let ((r_actor, r_next), (r_target, r_critic)) = rayon::join(
             || {
                 rayon::join(
                     // Action by the current actor for the sampled states: a ~ π(·|s).
                     || -> candle_core::Result<_> {
+                        if shared {
+                            return Ok(None);
+                        }
                         let (f, st) = actor.features_stats(&obs, Mode::Train)?;
                         let head = actor.head(&f.detach())?;
-                        Ok((f, st, head))
+                        Ok(Some((f, st, head)))
                     },
                     || -> candle_core::Result<_> {
+                        if shared {
+                            let (f, _) = critic.features_stats(&next, Mode::TrainNoGrad)?;
+                            return Ok((None, actor.head(&f.detach())?));
+                        }
                         let (f, st) = actor.features_stats(&next, Mode::TrainNoGrad)?;
                         Ok((st, actor.head(&f.detach())?))
                     },
@@ -711,12 +727,18 @@ impl Sac {
                 )
             },
         );
-        let (f_actor, st_actor, head) = r_actor?;
         let (st_next, h_next) = r_next?;
         let f_target = r_target?;
         let (f_critic, st_critic, width, [(q1, t1), (q2, t2)]) = r_critic?;
-        self.actor.apply_stats(st_actor.as_ref());
-        self.actor.apply_stats(st_next.as_ref());
+        // `f_actor` is `None` with a shared encoder: the actor's gradient stops at its head.
+        let (f_actor, head) = match r_actor? {
+            Some((f, st, head)) => {
+                self.actor.apply_stats(st.as_ref());
+                self.actor.apply_stats(st_next.as_ref());
+                (Some(f), head)
+            }
+            None => (None, self.actor.head(&f_critic.detach())?),
+        };
         self.critic.apply_stats(st_critic.as_ref());
 
         let eps = self.noise(n);
@@ -863,13 +885,15 @@ impl Sac {
         );
         let mut grads = Grads::new();
         let d_feat = self.actor.head_backward(&head, dmu, dls, &mut grads)?;
-        encoder_grads(
-            &f_actor,
-            d_feat,
-            &self.actor_params,
-            objects.is_some(),
-            &mut grads,
-        )?;
+        if let Some(f_actor) = &f_actor {
+            encoder_grads(
+                f_actor,
+                d_feat,
+                &self.actor_params,
+                objects.is_some(),
+                &mut grads,
+            )?;
+        }
         self.actor_opt.step(&self.actor_params, &grads)?;
 
         // Target critic: θ̄ ← τθ + (1 − τ)θ̄; batch-norm statistics copied.
@@ -915,7 +939,11 @@ impl Sac {
         let obs = obs::batch_from_rows(sample.obs_crops.clone(), &sample.obs_floats, n, objects)?;
         let next =
             obs::batch_from_rows(sample.next_crops.clone(), &sample.next_floats, n, objects)?;
-        let (f_next, _) = self.actor.features_stats(&next, Mode::TrainNoGrad)?;
+        let (f_next, _) = if self.cfg.shared_encoder {
+            self.critic.features_stats(&next, Mode::TrainNoGrad)?
+        } else {
+            self.actor.features_stats(&next, Mode::TrainNoGrad)?
+        };
         let h_next = self.actor.head(&f_next.detach())?;
         let (f_critic, _) = self.critic.features_stats(&obs, Mode::TrainNoGrad)?;
         let fc = f_critic.detach().flatten_all()?.to_vec1::<f32>()?;

@@ -319,7 +319,73 @@ fn resume_from_checkpoint_equals_an_uninterrupted_run() -> Result<()> {
     resume_equals_uninterrupted(SacConfig {
         final_pool: false,
         ..attention_cfg()
+    })?;
+    // The actor on the critic's encoder.
+    resume_equals_uninterrupted(SacConfig {
+        shared_encoder: true,
+        ..attention_cfg()
     })
+}
+
+/// Every parameter's values, by name.
+fn values(set: &explorllm_rl::params::ParamSet) -> Result<Vec<(String, Vec<f32>)>> {
+    set.entries()
+        .iter()
+        .map(|(n, v)| Ok((n.clone(), v.as_tensor().flatten_all()?.to_vec1::<f32>()?)))
+        .collect()
+}
+
+/// With `shared_encoder` the actor's head reads the critic's encoder: its
+/// own encoder never changes, its head does, the critic's encoder does,
+/// and a change of the critic's encoder alone changes the actor's action.
+/// Checkpoints of the two kinds are refused by each other, by name.
+#[test]
+fn a_shared_encoder_trains_the_convolutions_from_the_critic_alone() -> Result<()> {
+    let cfg = SacConfig {
+        shared_encoder: true,
+        ..attention_cfg()
+    };
+    let mut sac = Sac::new(cfg, 5)?;
+    fill_attention(&mut sac, 20, 1)?;
+    let head = |n: &str| {
+        ["latent_pi", ".mu.", ".log_std."]
+            .iter()
+            .any(|h| n.contains(h))
+    };
+    let actor0 = values(sac.actor_parameters())?;
+    let critic0 = values(sac.critic_parameters())?;
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let probe = random_observation(&mut rng, 6);
+    let before = sac.act(&probe, true)?;
+    sac.train(3)?;
+    let actor1 = values(sac.actor_parameters())?;
+    let critic1 = values(sac.critic_parameters())?;
+    let mut heads_moved = 0;
+    for ((n, a), (_, b)) in actor0.iter().zip(&actor1) {
+        if head(n) {
+            heads_moved += usize::from(a != b);
+        } else {
+            assert_eq!(a, b, "the actor's own encoder parameter {n} changed");
+        }
+    }
+    assert!(heads_moved > 0, "the actor's head did not train");
+    let conv_moved = critic0
+        .iter()
+        .zip(&critic1)
+        .filter(|((n, a), (_, b))| n.contains("conv") && a != b)
+        .count();
+    assert!(conv_moved > 0, "the critic's convolutions did not train");
+    assert_ne!(sac.act(&probe, true)?, before);
+
+    // The same learner without sharing reads its own (untrained) encoder.
+    let dir = tempfile::tempdir()?;
+    checkpoint::save(&sac, dir.path())?;
+    let mut other = Sac::new(attention_cfg(), 5)?;
+    let e = checkpoint::load(&mut other, dir.path())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("shared_encoder"), "{e}");
+    Ok(())
 }
 
 /// Without the final pool each crop gives the second convolution's 12
