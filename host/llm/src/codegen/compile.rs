@@ -423,11 +423,26 @@ impl Builder {
         let errors = normalise_errors(&stderr);
         if errors.is_empty() {
             return Err(CompileError::Setup(format!(
-                "cargo failed without compiler errors ({status}); its output ends:\n{}",
-                tail(&stderr, 20)
+                "cargo failed without compiler errors ({status}); its output ends:\n{}{}",
+                tail(&stderr, 20),
+                offline_hint(&stderr)
             )));
         }
         Err(CompileError::Failed { errors })
+    }
+}
+
+/// What to do when the offline build could not resolve a dependency: the
+/// candidate builds never touch the network, so the plugins' crates must be
+/// in cargo's cache first (a fresh clone has not fetched them yet).
+fn offline_hint(stderr: &str) -> &'static str {
+    if stderr.contains("offline") && !stderr.contains("error[E") {
+        "\nhint: the plugins' dependencies are not in cargo's cache; fetch them once \
+         (`cargo fetch --manifest-path plugins/Cargo.toml`, or build the plugins with \
+         `cargo build --manifest-path plugins/Cargo.toml --target wasm32-wasip2 --release`, \
+         as scripts/main.sh does) and run this again"
+    } else {
+        ""
     }
 }
 
@@ -627,5 +642,15 @@ error: could not compile `explorllm-policy-generated` (lib) due to 2 previous er
             "pick.rs:3:5: error[E0425]: cannot find value `foo` in this scope\n\
 high_level.rs:1:10: error[E0308]: mismatched types"
         );
+    }
+
+    #[test]
+    fn an_unfetched_dependency_says_how_to_fetch_it() {
+        let stderr = "error: failed to select a version for the requirement `wit-bindgen = \"^0.64.1\"`\n\
+As a reminder, you're using offline mode (--offline) which can sometimes cause surprising resolution failures\n";
+        assert!(offline_hint(stderr).contains("cargo fetch --manifest-path plugins/Cargo.toml"));
+        let compiler = "error[E0425]: cannot find value `foo`\nnote: built offline\n";
+        assert_eq!(offline_hint(compiler), "");
+        assert_eq!(offline_hint("error: linker `cc` not found\n"), "");
     }
 }
