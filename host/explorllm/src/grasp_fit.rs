@@ -37,6 +37,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use crate::config::{ExperimentConfig, InitName, PluginSection, TaskName};
+use crate::critic_select::{RESIDUAL_X, RESIDUAL_Y};
 use crate::error::{Error, Result};
 use crate::eval::DetectorChoice;
 use crate::plot::{Series, line_chart};
@@ -237,23 +238,20 @@ pub fn grasp_fit(
     let collect_s = t0.elapsed().as_secs_f64();
 
     // The held-out scenes and their grid labels.
+    // The residuals (px) of the grid that `evaluate` probes, in its order.
     let g = req.grid as usize;
-    let step = 2.0 / (g - 1) as f32;
-    let at = |i: usize| {
-        (
-            (-1.0 + (i % g) as f32 * step) * RESIDUAL_PX,
-            (-1.0 + (i / g) as f32 * step) * RESIDUAL_PX,
-        )
-    };
+    let points: Vec<(f32, f32)> =
+        crate::critic_select::residual_grid(&[0.0; explorllm_api::ACTION_DIM], g)
+            .iter()
+            .map(|a| (a[RESIDUAL_X] * RESIDUAL_PX, a[RESIDUAL_Y] * RESIDUAL_PX))
+            .collect();
     let mut tests = Vec::new();
     for k in 0..req.test_scenes {
         let scene_seed = derive_seed(req.test_seed, "eval-episode", u64::from(k));
         if let Some((perceived, obj)) = scene(&mut env, &mut oracle, scene_seed, &task)? {
-            let holds = (0..g * g)
-                .map(|i| {
-                    let (rx, ry) = at(i);
-                    oracle.holds(&perceived, obj, rx, ry)
-                })
+            let holds = points
+                .iter()
+                .map(|&(rx, ry)| oracle.holds(&perceived, obj, rx, ry))
                 .collect();
             let letter = perceived.objects[obj].name.clone();
             tests.push(TestScene {
@@ -387,11 +385,10 @@ fn evaluate(
             .max_by(|a, b| a.1.total_cmp(b.1))
             .map_or(0, |(i, _)| i);
         // The actor's mode of the residual, with the letter's pick kept.
-        let (ix, iy) = (
-            1 + explorllm_api::NUM_OBJECTS,
-            2 + explorllm_api::NUM_OBJECTS,
+        let (mx, my) = (
+            p.mu[RESIDUAL_X].tanh() * RESIDUAL_PX,
+            p.mu[RESIDUAL_Y].tanh() * RESIDUAL_PX,
         );
-        let (mx, my) = (p.mu[ix].tanh() * RESIDUAL_PX, p.mu[iy].tanh() * RESIDUAL_PX);
         let n = (g * g) as f64;
         let right = q
             .iter()
@@ -401,6 +398,7 @@ fn evaluate(
         by.entry(t.letter.clone()).or_default().push(Row {
             chance: t.holds.iter().filter(|&&h| h).count() as f64 / n,
             best: t.holds[best_i],
+            // residual_grid is row by row: y outer, x inner.
             mode: t.holds[nearest(mx, g) + g * nearest(my, g)],
             accuracy: right / n,
         });
