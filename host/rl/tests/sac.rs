@@ -378,12 +378,7 @@ fn a_shared_encoder_trains_the_convolutions_from_the_critic_alone() -> Result<()
     assert_ne!(sac.act(&probe, true)?, before);
 
     // The same learner without sharing reads its own (untrained) encoder.
-    let dir = tempfile::tempdir()?;
-    checkpoint::save(&sac, dir.path())?;
-    let mut other = Sac::new(attention_cfg(), 5)?;
-    let e = checkpoint::load(&mut other, dir.path())
-        .unwrap_err()
-        .to_string();
+    let e = refusal_by(&sac, attention_cfg(), 5)?;
     assert!(e.contains("shared_encoder"), "{e}");
     Ok(())
 }
@@ -406,14 +401,19 @@ fn without_the_final_pool_fc1_takes_the_four_positions() -> Result<()> {
     fill_attention(&mut open, 20, 1)?;
     let m = open.train(3)?;
     assert!(m.iter().all(|m| m.value.is_finite()), "{m:?}");
-    let dir = tempfile::tempdir()?;
-    checkpoint::save(&open, dir.path())?;
-    let mut other = Sac::new(attention_cfg(), 3)?;
-    let e = checkpoint::load(&mut other, dir.path())
-        .unwrap_err()
-        .to_string();
+    let e = refusal_by(&open, attention_cfg(), 3)?;
     assert!(e.contains("final_pool"), "{e}");
     Ok(())
+}
+
+/// The error with which a learner built from `other` refuses `sac`'s checkpoint.
+fn refusal_by(sac: &Sac, other: SacConfig, seed: u64) -> Result<String> {
+    let dir = tempfile::tempdir()?;
+    checkpoint::save(sac, dir.path())?;
+    let mut other = Sac::new(other, seed)?;
+    Ok(checkpoint::load(&mut other, dir.path())
+        .unwrap_err()
+        .to_string())
 }
 
 fn resume_equals_uninterrupted(cfg: SacConfig) -> Result<()> {
