@@ -4,6 +4,7 @@
 //! prints results and draws progress. Each command family lives in its own
 //! module.
 
+mod average_cmd;
 mod eval_cmd;
 mod frames_cmd;
 mod grasp_fit_cmd;
@@ -48,6 +49,8 @@ enum Command {
     Frames(frames_cmd::FramesArgs),
     /// Evaluate a checkpoint or a baseline; one JSON line last.
     Eval(eval_cmd::EvalArgs),
+    /// Average the networks of several checkpoints of one run into a new checkpoint.
+    Average(average_cmd::AverageArgs),
     /// The critic's Q over the pick residual against the actor's mode (PNG per scene).
     Qmap(qmap_cmd::QmapArgs),
     /// Fit the config's critic to where the suction cup holds (no RL): capacity against signal.
@@ -99,6 +102,7 @@ fn main() -> std::process::ExitCode {
         Command::Train(args) => train_cmd::run(args),
         Command::Eval(args) => eval_cmd::run(args),
         Command::Frames(args) => frames_cmd::run(args),
+        Command::Average(args) => average_cmd::run(args),
         Command::Qmap(args) => qmap_cmd::run(args),
         Command::GraspFit(args) => grasp_fit_cmd::run(args),
         Command::Sweep(args) => sweep_cmd::run(args),

@@ -204,6 +204,42 @@ fn quick_example_generates_trains_and_evaluates() {
     assert_eq!(steps[0], 240);
     assert!((120..240).contains(&steps[1]), "{steps:?}");
 
+    // The run's final and periodic checkpoints averaged into a new one,
+    // which `eval` reads like any checkpoint, with the newest's loop state.
+    let avg = tmp.path().join("avg-120-240");
+    let avg_s = avg.to_str().unwrap();
+    let a = last_json(&explorllm(&[
+        "average",
+        step.to_str().unwrap(),
+        run_s,
+        "--out",
+        avg_s,
+    ]));
+    assert_eq!(a["sources"].as_array().unwrap().len(), 2, "{a}");
+    assert!(a["base"].as_str().unwrap().ends_with("final"), "{a}");
+    let recorded: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(avg.join("average.json")).unwrap()).unwrap();
+    assert_eq!(recorded, a);
+    let averaged = last_json(&explorllm(&["eval", avg_s, "--episodes", "2", "--json"]));
+    assert_eq!(averaged["train_step"], 240);
+    assert!(
+        averaged["checkpoint"]
+            .as_str()
+            .unwrap()
+            .ends_with("avg-120-240"),
+        "{averaged}"
+    );
+    let e = explorllm_refused(&["average", run_s, step.to_str().unwrap(), "--out", avg_s]);
+    assert!(e.contains("exists already"), "{e}");
+    let e = explorllm_refused(&[
+        "average",
+        run_s,
+        step.to_str().unwrap(),
+        "--out",
+        tmp.path().join("final").to_str().unwrap(),
+    ]);
+    assert!(e.contains("may not be named"), "{e}");
+
     // The critic's Q over the pick residual, drawn for two scenes.
     let qdir = tmp.path().join("qmap");
     let q = last_json(&explorllm(&[

@@ -10,7 +10,7 @@
 //! - [`explore`]: Algorithm 1; [`affordance`]: sampling residuals from affordance maps.
 //! - [`env`]: simulator + detector + perception; [`train`]: the training loop;
 //!   [`extend`]: continuing a finished run to a larger budget.
-//! - [`tfevents`], [`logs`], [`checkpoint`]: what a run writes.
+//! - [`tfevents`], [`logs`], [`checkpoint`]: what a run writes; [`average`]: checkpoint averaging.
 //! - [`eval`]: evaluation and the baselines; [`planner`]: LH → SH commands.
 //! - [`frames`]: episode frames with the affordance maps overlaid, as PNG.
 //! - [`sweep`], [`stats`], [`report`], [`plot`]: experiments over ε and seeds.
@@ -18,6 +18,7 @@
 //! - [`toy`]: small, fast, real plugins for tests and debugging.
 
 pub mod affordance;
+pub mod average;
 pub mod builtins;
 pub mod checkpoint;
 pub mod config;

@@ -377,7 +377,13 @@ fn to_u64(b: Vec<u8>) -> Vec<u64> {
         .collect()
 }
 
-fn apply(sac: &mut Sac, manifest: &Manifest, tensors: &[u8]) -> Result<(), RlError> {
+/// Checks that `manifest` and `tensors` form one state written by a learner
+/// with `sac`'s configuration, and opens the arrays.
+fn verified<'a>(
+    sac: &Sac,
+    manifest: &Manifest,
+    tensors: &'a [u8],
+) -> Result<SafeTensors<'a>, RlError> {
     if manifest.format != FORMAT || manifest.version != VERSION {
         return Err(RlError::Checkpoint(format!(
             "format {} version {} is not {FORMAT} version {VERSION}",
@@ -412,6 +418,12 @@ fn apply(sac: &mut Sac, manifest: &Manifest, tensors: &[u8]) -> Result<(), RlErr
             manifest.tensors_sha256
         )));
     }
+    SafeTensors::deserialize(tensors)
+        .map_err(|e| RlError::Checkpoint(format!("array file is not valid safetensors: {e}")))
+}
+
+fn apply(sac: &mut Sac, manifest: &Manifest, tensors: &[u8]) -> Result<(), RlError> {
+    let st = verified(sac, manifest, tensors)?;
     // The configuration matched, so the residual α is there exactly when
     // the configuration asks for one, unless the manifest was edited.
     let residual = match (&manifest.residual_ent, sac.cfg.residual_entropy_dims) {
@@ -432,8 +444,6 @@ fn apply(sac: &mut Sac, manifest: &Manifest, tensors: &[u8]) -> Result<(), RlErr
             )));
         }
     };
-    let st = SafeTensors::deserialize(tensors)
-        .map_err(|e| RlError::Checkpoint(format!("array file is not valid safetensors: {e}")))?;
 
     // Decode everything first; only then touch the learner.
     let mut param_values = Vec::new();
@@ -537,4 +547,193 @@ fn apply(sac: &mut Sac, manifest: &Manifest, tensors: &[u8]) -> Result<(), RlErr
     sac.ent_opt.v = f64::from_bits(manifest.ent_adam[2]);
     sac.residual_ent = residual;
     Ok(())
+}
+
+/// Replaces the networks of `sac` (actor, critic, target critic and their
+/// batch-norm running statistics) by their mean over `sac` itself and the
+/// states in `others`, each written by [`to_bytes`] with `sac`'s
+/// configuration; everything else (optimiser moments, replay buffer,
+/// counters, entropy coefficients, generators) stays `sac`'s own.
+///
+/// This is checkpoint averaging as in stochastic weight averaging (Izmailov
+/// et al., 2018) and the checkpoint averaging of machine translation: the
+/// weights of one run at nearby points of its trajectory, averaged, give a
+/// policy nearer the centre of the region those points wander in. States of
+/// different runs (seeds) lie in different basins and do not average to a
+/// policy; the caller is to pass states of one run. Batch-norm running
+/// statistics are averaged too, an approximation to recomputing them for
+/// the averaged weights. The result is meant for evaluation: continuing to
+/// train it pairs averaged weights with the Adam moments of `sac`'s state.
+///
+/// Every state is checked (format, configuration, SHA-256, shapes) before
+/// `sac` is touched; on error `sac` is unchanged.
+pub fn average_into(sac: &mut Sac, others: &[&[u8]]) -> Result<(), RlError> {
+    let sets = [&sac.actor_params, &sac.critic_params, &sac.target_params];
+    let mut sums: Vec<Vec<Vec<f64>>> = Vec::new();
+    for set in sets {
+        let mut s = Vec::new();
+        for (_, var) in set.entries() {
+            let v = var.as_tensor().flatten_all()?.to_vec1::<f32>()?;
+            s.push(v.into_iter().map(f64::from).collect::<Vec<f64>>());
+        }
+        sums.push(s);
+    }
+    let encoders = [
+        &sac.actor.encoder,
+        &sac.critic.encoder,
+        &sac.critic_target.encoder,
+    ];
+    let mut bn_sums: Vec<Option<Vec<f64>>> = encoders
+        .iter()
+        .map(|e| {
+            e.running()
+                .map(|r| r.to_vec().into_iter().map(f64::from).collect())
+        })
+        .collect();
+    for bytes in others {
+        let manifest = manifest_of(bytes)?;
+        let len = u64::from_le_bytes(bytes[8..16].try_into().expect("8 bytes")) as usize;
+        let st = verified(sac, &manifest, &bytes[16 + len..])?;
+        for (set, sum) in sets.iter().zip(&mut sums) {
+            for ((name, var), acc) in set.entries().iter().zip(sum.iter_mut()) {
+                for (a, x) in acc.iter_mut().zip(f32s(&st, name, var.dims())?) {
+                    *a += f64::from(x);
+                }
+            }
+        }
+        for (net, acc) in ["actor", "critic", "critic_target"]
+            .iter()
+            .zip(&mut bn_sums)
+        {
+            if let Some(acc) = acc {
+                for (a, x) in acc.iter_mut().zip(f32s(&st, &format!("bn.{net}"), &[36])?) {
+                    *a += f64::from(x);
+                }
+            }
+        }
+    }
+    let n = (1 + others.len()) as f64;
+    let mean = |acc: &[f64]| acc.iter().map(|a| (a / n) as f32).collect::<Vec<f32>>();
+    for (set, sum) in sets.iter().zip(&sums) {
+        for ((_, var), acc) in set.entries().iter().zip(sum) {
+            var.set(&Tensor::from_vec(mean(acc), var.shape(), var.device())?)?;
+        }
+    }
+    for (enc, acc) in [
+        &mut sac.actor.encoder,
+        &mut sac.critic.encoder,
+        &mut sac.critic_target.encoder,
+    ]
+    .into_iter()
+    .zip(bn_sums)
+    {
+        if let (Some(dst), Some(acc)) = (enc.running_mut(), acc) {
+            *dst = BnStats::from_slice(&mean(&acc)).expect("36 values");
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::PolicyKind;
+
+    fn cfg() -> SacConfig {
+        SacConfig {
+            policy: PolicyKind::Attention { objects: 6 },
+            batch_size: 8,
+            buffer_size: 16,
+            learning_starts: 0,
+            ..SacConfig::default()
+        }
+    }
+
+    fn values(set: &ParamSet) -> Vec<Vec<f32>> {
+        set.entries()
+            .iter()
+            .map(|(_, v)| v.as_tensor().flatten_all().unwrap().to_vec1().unwrap())
+            .collect()
+    }
+
+    /// Learners of two seeds differ in every initial weight; their batch-norm
+    /// statistics are set by hand so that they differ too.
+    fn learner(seed: u64, bn: f32) -> Sac {
+        let mut s = Sac::new(cfg(), seed).unwrap();
+        let stats = s.actor.encoder.running_mut().unwrap();
+        *stats = BnStats::from_slice(&[bn; 36]).unwrap();
+        s
+    }
+
+    #[test]
+    fn average_into_takes_the_mean_of_every_network_and_keeps_the_rest() {
+        let (a, b, c) = (learner(1, 1.0), learner(2, 2.0), learner(3, 6.0));
+        let mut avg = learner(1, 1.0);
+        avg.steps = 77;
+        let (sb, sc) = (to_bytes(&b).unwrap(), to_bytes(&c).unwrap());
+        average_into(&mut avg, &[&sb, &sc]).unwrap();
+        for (set, (x, y, z)) in [
+            (
+                &avg.actor_params,
+                (&a.actor_params, &b.actor_params, &c.actor_params),
+            ),
+            (
+                &avg.critic_params,
+                (&a.critic_params, &b.critic_params, &c.critic_params),
+            ),
+            (
+                &avg.target_params,
+                (&a.target_params, &b.target_params, &c.target_params),
+            ),
+        ] {
+            let (got, x, y, z) = (values(set), values(x), values(y), values(z));
+            assert_ne!(x, y, "seeds 1 and 2 start from different weights");
+            for (i, g) in got.iter().enumerate() {
+                for (j, g) in g.iter().enumerate() {
+                    let want = (x[i][j] + y[i][j] + z[i][j]) / 3.0;
+                    assert!(
+                        (g - want).abs() <= 1e-6 * want.abs().max(1.0),
+                        "{g} vs {want}"
+                    );
+                }
+            }
+        }
+        assert_eq!(avg.actor.encoder.running().unwrap().to_vec(), vec![3.0; 36]);
+        assert_eq!(avg.steps, 77, "counters stay the base learner's");
+        // Averaging a learner with itself changes nothing, bit for bit.
+        let mut same = learner(2, 2.0);
+        average_into(&mut same, &[&sb]).unwrap();
+        assert_eq!(values(&same.actor_params), values(&b.actor_params));
+    }
+
+    #[test]
+    fn average_into_refuses_another_configuration_and_leaves_the_learner_alone() {
+        let other = Sac::new(
+            SacConfig {
+                batch_size: 4,
+                ..cfg()
+            },
+            2,
+        )
+        .unwrap();
+        let mut base = learner(1, 1.0);
+        let before = values(&base.actor_params);
+        let good = to_bytes(&learner(2, 2.0)).unwrap();
+        let e = average_into(&mut base, &[&good, &to_bytes(&other).unwrap()])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("batch_size"), "{e}");
+        let mut corrupt = good.clone();
+        let k = corrupt.len() - 10;
+        corrupt[k] ^= 0xff;
+        let e = average_into(&mut base, &[&good, &corrupt])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("corrupt"), "{e}");
+        assert_eq!(
+            values(&base.actor_params),
+            before,
+            "a refused average changes nothing"
+        );
+    }
 }
