@@ -34,6 +34,14 @@ pub struct SacConfig {
     /// Adam learning rate of actor, critic and entropy coefficient (paper
     /// authors: 1.5e-4; SB3: 3e-4).
     pub learning_rate: f64,
+    /// Adam learning rate of the actor alone; `None` = `learning_rate` (the
+    /// paper, its authors' code and SB3: one rate for every network). A
+    /// larger rate lets the actor follow a critic that has already found
+    /// where the suction holds (`explorllm grasp-fit`: the critic's best
+    /// point holds in 0.94–0.98 of held-out scenes by 3 000 updates, the
+    /// actor's mode in 0.68–0.78 by 12 000; `docs/results/sh-research`).
+    /// Not the paper's setting.
+    pub actor_learning_rate: Option<f64>,
     /// Replay buffer capacity in transitions (paper: the run length; SB3: 1e6).
     pub buffer_size: usize,
     /// Environment steps before learning starts; until then `act` samples
@@ -113,6 +121,7 @@ impl Default for SacConfig {
             policy: PolicyKind::Attention { objects: 6 },
             action_dim: explorllm_api::ACTION_DIM,
             learning_rate: 1.5e-4,
+            actor_learning_rate: None,
             buffer_size: 100_000,
             learning_starts: 100,
             batch_size: 256,
@@ -182,6 +191,13 @@ impl SacConfig {
             return Err(format!(
                 "learning_rate must be positive, got {}",
                 self.learning_rate
+            ));
+        }
+        if let Some(lr) = self.actor_learning_rate
+            && !(lr > 0.0 && lr.is_finite())
+        {
+            return Err(format!(
+                "actor_learning_rate must be positive, got {lr}; leave it out to use learning_rate"
             ));
         }
         if !(0.0..=1.0).contains(&self.tau) {

@@ -361,7 +361,7 @@ impl Sac {
         )?;
         let actor_opt = Adam::new(
             &actor_params,
-            cfg.learning_rate,
+            cfg.actor_learning_rate.unwrap_or(cfg.learning_rate),
             cfg.adam_beta1,
             cfg.adam_beta2,
             cfg.adam_eps,

@@ -75,6 +75,57 @@ fn vector_sac(cfg: SacConfig, seed: u64, transitions: usize) -> Result<Sac> {
 }
 
 #[test]
+fn actor_learning_rate_scales_the_actors_steps_alone() -> Result<()> {
+    let base = tasks::point_reach_config();
+    let lr = base.learning_rate;
+    let fast = SacConfig {
+        actor_learning_rate: Some(10.0 * lr),
+        ..base.clone()
+    };
+    assert!(
+        SacConfig {
+            actor_learning_rate: Some(0.0),
+            ..base.clone()
+        }
+        .validate()
+        .unwrap_err()
+        .contains("actor_learning_rate")
+    );
+    let (mut a, mut b) = (vector_sac(base, 4, 100)?, vector_sac(fast, 4, 100)?);
+    let before = values(a.actor_parameters())?;
+    assert_eq!(
+        before,
+        values(b.actor_parameters())?,
+        "same seed, same start"
+    );
+    a.train(1)?;
+    b.train(1)?;
+    // Adam's first step moves each parameter by at most its rate.
+    let step = |s: &Sac| -> Result<f64> {
+        let after = values(s.actor_parameters())?;
+        Ok(after
+            .iter()
+            .zip(&before)
+            .flat_map(|((_, x), (_, y))| x.iter().zip(y))
+            .map(|(x, y)| f64::from((x - y).abs()))
+            .fold(0.0, f64::max))
+    };
+    let (da, db) = (step(&a)?, step(&b)?);
+    assert!(da > 0.5 * lr && da <= 1.001 * lr, "{da} with rate {lr}");
+    assert!(
+        db > 5.0 * lr && db <= 10.01 * lr,
+        "{db} with rate {}",
+        10.0 * lr
+    );
+    // The critic's step came first and did not see the actor's rate.
+    assert_eq!(
+        values(a.critic_parameters())?,
+        values(b.critic_parameters())?
+    );
+    Ok(())
+}
+
+#[test]
 fn polyak_update_moves_the_target_by_tau() -> Result<()> {
     let cfg = tasks::point_reach_config();
     let tau = cfg.tau as f32;
