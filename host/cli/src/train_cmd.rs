@@ -47,6 +47,13 @@ pub struct TrainArgs {
     /// report's checkpoint table. May change between sessions of a run.
     #[arg(long, value_name = "N", default_value_t = explorllm::checkpoint::KEEP)]
     pub keep_checkpoints: usize,
+    /// Steps between periodic checkpoints from here on, in place of the
+    /// config's train.checkpoint_every. Not part of the run (checkpoints do
+    /// not change its trajectory), so `--resume` may use it: e.g.
+    /// `--resume --checkpoint-every 1000 --keep-checkpoints 0` on a copy of
+    /// a run stopped at 40k keeps 41k, 42k, ... for `explorllm average`.
+    #[arg(long, value_name = "STEPS")]
+    pub checkpoint_every: Option<u64>,
     /// Continue the finished run in --out to N steps in all (its
     /// train.total_steps raised to N; the config given must be the run's own
     /// but for that key, e.g. RUN/config.toml). The final checkpoint becomes
@@ -185,6 +192,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
             fork_from: args.fork_from,
             stop_after_warmup: args.stop_after_warmup,
             keep_checkpoints: Some(args.keep_checkpoints),
+            checkpoint_every: args.checkpoint_every,
         },
         &mut Bar(bar),
     )?;

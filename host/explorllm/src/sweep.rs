@@ -236,6 +236,7 @@ pub fn run_one(
             fork_from,
             stop_after_warmup: false,
             keep_checkpoints: plan.keep_checkpoints,
+            checkpoint_every: None,
         },
         &mut Quiet,
     )

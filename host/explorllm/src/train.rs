@@ -153,6 +153,14 @@ pub struct TrainOptions {
     /// RUN/checkpoints/step-N`) for a convergence curve finer than the
     /// periodic evaluations. Not part of the run: a resumed run may change it.
     pub keep_checkpoints: Option<usize>,
+    /// Steps between periodic checkpoints in this call, in place of the
+    /// config's `train.checkpoint_every` (`None` keeps the config's). Not
+    /// part of the run: writing a checkpoint changes nothing in the run's
+    /// trajectory, so a resumed run may checkpoint more often from where it
+    /// stands (e.g. every 1 000 steps over the last 5 000, for `explorllm
+    /// average` or a finer convergence curve). On resume the next
+    /// checkpoint is the first multiple of the period past the current step.
+    pub checkpoint_every: Option<u64>,
 }
 
 /// The result of a training call.
@@ -324,6 +332,12 @@ pub fn train(
         (None, Some(from)) => Some(load_fork(config, from, out)?),
         _ => None,
     };
+    let every = opts
+        .checkpoint_every
+        .unwrap_or(config.train.checkpoint_every);
+    if every == 0 {
+        return Err(Error::Usage("--checkpoint-every must be at least 1".into()));
+    }
     let mut state = match (&previous, opts.resume) {
         (Some(dir), true) => {
             let c: checkpoint::Loaded<LoopState> = checkpoint::load(dir)?;
@@ -386,7 +400,7 @@ pub fn train(
             } else {
                 u64::MAX
             },
-            next_checkpoint: config.train.checkpoint_every,
+            next_checkpoint: every,
             next_log: config.train.log_every,
             metric_sums: BTreeMap::new(),
             window_steps: (0, 0),
@@ -395,6 +409,9 @@ pub fn train(
             last_eval_success: None,
         },
     };
+    if let Some(e) = opts.checkpoint_every {
+        state.next_checkpoint = (state.step / e + 1) * e;
+    }
     checkpoint::write_atomic(&out.join("config.toml"), config_toml.as_bytes())?;
     let keep = previous
         .as_ref()
@@ -796,7 +813,7 @@ pub fn train(
         }
         if state.step >= state.next_checkpoint && state.step < total {
             while state.next_checkpoint <= state.step {
-                state.next_checkpoint += config.train.checkpoint_every;
+                state.next_checkpoint += every;
             }
             episodes_csv.flush()?;
             metrics_csv.flush()?;

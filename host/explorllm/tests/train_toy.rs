@@ -269,6 +269,76 @@ fn resume_after_interruption_continues_the_same_run() -> anyhow::Result<()> {
 }
 
 /// The files of two runs that must be equal, wall times and paths aside.
+#[test]
+fn a_resumed_run_may_checkpoint_more_often_and_stays_the_same_run() -> anyhow::Result<()> {
+    let reg = Registry::with_builtins();
+    let t = tempfile::tempdir()?;
+    let cfg = config(0.3, 1500, 9);
+    let (a, b) = (t.path().join("straight"), t.path().join("dense"));
+    train(&cfg, &reg, &a, &TrainOptions::default(), &mut Quiet)?;
+    let stopped = train(
+        &cfg,
+        &reg,
+        &b,
+        &TrainOptions {
+            stop_at: Some(900),
+            ..TrainOptions::default()
+        },
+        &mut Quiet,
+    )?;
+    assert!(stopped.interrupted);
+    train(
+        &cfg,
+        &reg,
+        &b,
+        &TrainOptions {
+            resume: true,
+            checkpoint_every: Some(100),
+            keep_checkpoints: Some(0),
+            ..TrainOptions::default()
+        },
+        &mut Quiet,
+    )?;
+    assert_same_run(&a, &b);
+    // The config's period (400) up to the stop, then one per 100 steps
+    // (at the first episode boundary past each multiple).
+    let mut steps: Vec<u64> = std::fs::read_dir(b.join("checkpoints"))?
+        .filter_map(|e| {
+            let n = e.ok()?.file_name().to_string_lossy().to_string();
+            n.strip_prefix("step-").map(|s| s.parse().unwrap())
+        })
+        .collect();
+    steps.sort();
+    let (before, after): (Vec<u64>, Vec<u64>) = steps.iter().partition(|&&s| s < 900);
+    assert_eq!(
+        before.len(),
+        2,
+        "the config's period before the stop: {steps:?}"
+    );
+    assert!(before.iter().all(|s| s % 400 < 100), "{steps:?}");
+    assert!(after.len() >= 5, "{steps:?}");
+    for w in after.windows(2) {
+        assert_eq!(w[1] / 100, w[0] / 100 + 1, "one per period: {steps:?}");
+    }
+    let e = refusal(
+        &cfg,
+        &t.path().join("zero"),
+        TrainOptions {
+            checkpoint_every: Some(0),
+            ..TrainOptions::default()
+        },
+    );
+    assert!(e.contains("at least 1"), "{e}");
+    Ok(())
+}
+
+/// The error with which `train` refuses a run.
+fn refusal(cfg: &ExperimentConfig, out: &Path, opts: TrainOptions) -> String {
+    train(cfg, &Registry::with_builtins(), out, &opts, &mut Quiet)
+        .unwrap_err()
+        .to_string()
+}
+
 fn assert_same_run(a: &Path, b: &Path) {
     for f in ["episodes.csv", "eval.csv", "checkpoints/final/learner.bin"] {
         let x = std::fs::read(a.join(f)).unwrap();
@@ -374,18 +444,14 @@ fn a_run_started_from_another_eps_warmup_is_the_same_run() -> anyhow::Result<()>
     );
 
     // Refused: another seed, and a checkpoint after the warm-up.
-    let e = train(
+    let e = refusal(
         &config(0.5, 1000, 6),
-        &reg,
         &t.path().join("other-seed"),
-        &TrainOptions {
+        TrainOptions {
             fork_from: Some(warmup.clone()),
             ..TrainOptions::default()
         },
-        &mut Quiet,
-    )
-    .unwrap_err()
-    .to_string();
+    );
     assert!(e.contains("differs in more than train.epsilon"), "{e}");
     let late = t.path().join("late");
     train(
@@ -398,18 +464,14 @@ fn a_run_started_from_another_eps_warmup_is_the_same_run() -> anyhow::Result<()>
         },
         &mut Quiet,
     )?;
-    let e = train(
+    let e = refusal(
         &config(0.5, 1000, 5),
-        &reg,
         &t.path().join("from-late"),
-        &TrainOptions {
+        TrainOptions {
             fork_from: explorllm::checkpoint::latest(&late.join("checkpoints")),
             ..TrainOptions::default()
         },
-        &mut Quiet,
-    )
-    .unwrap_err()
-    .to_string();
+    );
     assert!(e.contains("after the warm-up"), "{e}");
     Ok(())
 }
