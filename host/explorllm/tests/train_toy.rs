@@ -184,26 +184,30 @@ fn trains_evaluates_and_beats_plain_rl() -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Trains `cfg` uninterrupted into `dir/straight`, and into `dir/killed`
+/// stopped abruptly at `stop` steps (as a kill would).
+fn straight_and_killed(
+    cfg: &ExperimentConfig,
+    dir: &Path,
+    stop: u64,
+) -> anyhow::Result<(std::path::PathBuf, std::path::PathBuf)> {
+    let reg = Registry::with_builtins();
+    let (a, b) = (dir.join("straight"), dir.join("killed"));
+    train(cfg, &reg, &a, &TrainOptions::default(), &mut Quiet)?;
+    let opts = TrainOptions {
+        stop_at: Some(stop),
+        ..TrainOptions::default()
+    };
+    assert!(train(cfg, &reg, &b, &opts, &mut Quiet)?.interrupted);
+    Ok((a, b))
+}
+
 #[test]
 fn resume_after_interruption_continues_the_same_run() -> anyhow::Result<()> {
     let reg = Registry::with_builtins();
     let t = tempfile::tempdir()?;
     let cfg = config(0.3, 1500, 7);
-    let a = t.path().join("straight");
-    let b = t.path().join("killed");
-    train(&cfg, &reg, &a, &TrainOptions::default(), &mut Quiet)?;
-    let stopped = train(
-        &cfg,
-        &reg,
-        &b,
-        &TrainOptions {
-            resume: false,
-            stop_at: Some(1010),
-            ..TrainOptions::default()
-        },
-        &mut Quiet,
-    )?;
-    assert!(stopped.interrupted);
+    let (a, b) = straight_and_killed(&cfg, t.path(), 1010)?;
     // Without --resume an existing run is refused.
     assert!(train(&cfg, &reg, &b, &TrainOptions::default(), &mut Quiet).is_err());
     // The checkpoint's config as an older build, without a key added since,
@@ -274,19 +278,7 @@ fn a_resumed_run_may_checkpoint_more_often_and_stays_the_same_run() -> anyhow::R
     let reg = Registry::with_builtins();
     let t = tempfile::tempdir()?;
     let cfg = config(0.3, 1500, 9);
-    let (a, b) = (t.path().join("straight"), t.path().join("dense"));
-    train(&cfg, &reg, &a, &TrainOptions::default(), &mut Quiet)?;
-    let stopped = train(
-        &cfg,
-        &reg,
-        &b,
-        &TrainOptions {
-            stop_at: Some(900),
-            ..TrainOptions::default()
-        },
-        &mut Quiet,
-    )?;
-    assert!(stopped.interrupted);
+    let (a, b) = straight_and_killed(&cfg, t.path(), 900)?;
     train(
         &cfg,
         &reg,
