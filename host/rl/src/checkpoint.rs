@@ -707,6 +707,23 @@ mod tests {
     }
 
     #[test]
+    fn unset_optional_keys_stay_out_of_the_manifest() {
+        let bytes = to_bytes(&learner(1, 1.0)).unwrap();
+        let m = serde_json::to_string(&manifest_of(&bytes).unwrap()).unwrap();
+        assert!(!m.contains("actor_learning_rate"), "{m}");
+        let fast = Sac::new(
+            SacConfig {
+                actor_learning_rate: Some(1e-3),
+                ..cfg()
+            },
+            1,
+        )
+        .unwrap();
+        let m = serde_json::to_string(&manifest_of(&to_bytes(&fast).unwrap()).unwrap()).unwrap();
+        assert!(m.contains("\"actor_learning_rate\":0.001"), "{m}");
+    }
+
+    #[test]
     fn average_into_refuses_another_configuration_and_leaves_the_learner_alone() {
         let other = Sac::new(
             SacConfig {

@@ -40,7 +40,10 @@ pub struct SacConfig {
     /// where the suction holds (`explorllm grasp-fit`: the critic's best
     /// point holds in 0.94–0.98 of held-out scenes by 3 000 updates, the
     /// actor's mode in 0.68–0.78 by 12 000; `docs/results/sh-research`).
-    /// Not the paper's setting.
+    /// Not the paper's setting. Left out of the checkpoint's manifest when
+    /// unset, so that a checkpoint of the default configuration is what a
+    /// build without this key wrote, byte for byte, and such builds read it.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub actor_learning_rate: Option<f64>,
     /// Replay buffer capacity in transitions (paper: the run length; SB3: 1e6).
     pub buffer_size: usize,
