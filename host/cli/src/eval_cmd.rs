@@ -54,8 +54,15 @@ pub struct EvalArgs {
     /// highest critic value, min(Q1, Q2), over an N x N grid of the residual
     /// range (and the mode); built-in SAC only, e.g. 29. Not the paper's
     /// protocol: tells whether the critic knows a grasp the actor's mean misses.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", conflicts_with = "critic_samples")]
     pub critic_grid: Option<u32>,
+    /// Keep the agent's primitive and object but take the residual with the
+    /// highest min(Q1, Q2) among N samples of the actor's own Gaussian in
+    /// this state (one fixed set of draws, so still a function of the
+    /// observation) and its mode; built-in SAC only, e.g. 32. Not the
+    /// paper's protocol: the critic asked only where the actor puts mass.
+    #[arg(long, value_name = "N")]
+    pub critic_samples: Option<u32>,
     /// Print the JSON line (always printed last; this flag drops the table).
     /// With several checkpoints, one line each.
     #[arg(long)]
@@ -116,6 +123,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
         max_steps: args.max_steps,
         stochastic: args.stochastic,
         critic_grid: args.critic_grid,
+        critic_samples: args.critic_samples,
     };
     let registry = Registry::with_builtins();
     let mut trace = match &args.trace {

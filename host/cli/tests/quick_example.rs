@@ -309,6 +309,36 @@ fn quick_example_generates_trains_and_evaluates() {
         "1",
     ]);
     assert!(e.contains("--stochastic"), "{e}");
+    // The critic among the actor's own samples, marked as such too.
+    let by_samples = last_json(&explorllm(&[
+        "eval",
+        run_s,
+        "--episodes",
+        "2",
+        "--critic-samples",
+        "8",
+        "--json",
+    ]));
+    assert_eq!(by_samples["critic_samples"], 8);
+    assert!(
+        by_samples["method"]
+            .as_str()
+            .unwrap()
+            .contains("critic over 8 actor samples"),
+        "{by_samples}"
+    );
+    assert!(agent.get("critic_samples").is_none(), "{agent}");
+    let e = explorllm_refused(&[
+        "eval",
+        run_s,
+        "--critic-samples",
+        "8",
+        "--critic-grid",
+        "7",
+        "--episodes",
+        "1",
+    ]);
+    assert!(e.contains("cannot be used with"), "{e}");
 
     let cap = last_json(&explorllm(&[
         "eval",

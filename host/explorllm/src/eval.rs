@@ -159,6 +159,11 @@ pub struct EvalReport {
     /// the actor (`--critic-grid N`; not the paper's protocol).
     #[serde(default)]
     pub critic_grid: Option<u32>,
+    /// The residual came from the critic among this many samples of the
+    /// actor's own Gaussian (and its mode), not from the mode alone
+    /// (`--critic-samples N`; not the paper's protocol).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub critic_samples: Option<u32>,
     /// How the picks went: first attempts against retries after a miss
     /// (from the steps of every episode, see [`GraspStats`]).
     #[serde(default)]
@@ -612,6 +617,7 @@ pub fn evaluate(
         per_letter,
         stochastic: spec.stochastic && method != Method::Cap,
         critic_grid: None,
+        critic_samples: None,
         grasps: GraspStats::from_trace(&trace),
         wall_s: t0.elapsed().as_secs_f64(),
         trace,
@@ -654,6 +660,10 @@ pub struct EvalRequest {
     /// Take the residual from the critic over an `N × N` grid instead of the
     /// actor's mean (built-in SAC only; see [`crate::critic_select`]).
     pub critic_grid: Option<u32>,
+    /// Take the residual from the critic among this many samples of the
+    /// actor's residual and its mode (built-in SAC only; see
+    /// [`crate::critic_select`]). Not with `critic_grid`.
+    pub critic_samples: Option<u32>,
 }
 
 /// Where `eval` reads its agent and config from.
@@ -716,15 +726,27 @@ pub fn eval_request(
         stochastic: req.stochastic,
     };
     let mut learner: Option<Box<dyn explorllm_api::Algorithm>> = None;
-    if let Some(g) = req.critic_grid {
+    if req.critic_grid.is_some() || req.critic_samples.is_some() {
         if req.method == Method::Cap || req.stochastic {
             return Err(Error::Usage(
-                "--critic-grid chooses the learner's residual deterministically: it goes with \
-                 the agent, socratic and inner-monologue modes, without --stochastic"
+                "--critic-grid and --critic-samples choose the learner's residual \
+                 deterministically: they go with the agent, socratic and inner-monologue modes, \
+                 without --stochastic"
                     .into(),
             ));
         }
+        if req.critic_grid.is_some() && req.critic_samples.is_some() {
+            return Err(Error::Usage(
+                "--critic-grid and --critic-samples are two candidate sets for the critic: pass one"
+                    .into(),
+            ));
+        }
+    }
+    if let Some(g) = req.critic_grid {
         crate::critic_select::check_grid(g).map_err(|e| Error::Usage(format!("--critic-{e}")))?;
+    }
+    if req.critic_samples == Some(0) {
+        return Err(Error::Usage("--critic-samples must be at least 1".into()));
     }
     if req.method != Method::Cap {
         let c = loaded.as_ref().ok_or_else(|| {
@@ -733,12 +755,19 @@ pub fn eval_request(
                 req.method.as_str()
             ))
         })?;
-        learner = Some(match req.critic_grid {
-            Some(g) => {
+        learner = Some(match (req.critic_grid, req.critic_samples) {
+            (Some(g), _) => {
                 let sac = crate::qmap::trained_sac(&config, c, "--critic-grid")?;
                 Box::new(crate::critic_select::CriticResidual::new(sac, g).map_err(Error::Usage)?)
             }
-            None => {
+            (None, Some(n)) => {
+                let sac = crate::qmap::trained_sac(&config, c, "--critic-samples")?;
+                Box::new(
+                    crate::critic_select::CriticResidual::from_samples(sac, n)
+                        .map_err(Error::Usage)?,
+                )
+            }
+            (None, None) => {
                 let mut l = build_learner(&config, registry)?;
                 l.load_state(&c.learner).map_err(|e| {
                     Error::plugin(format!("learner.load_state from {}", c.dir.display()), e)
@@ -770,6 +799,9 @@ pub fn eval_request(
     if let Some(g) = req.critic_grid {
         name.push_str(&format!(" + critic residual ({g}²)"));
     }
+    if let Some(n) = req.critic_samples {
+        name.push_str(&format!(" + critic over {n} actor samples"));
+    }
     let mut rep = evaluate(
         req.method,
         &mut env,
@@ -791,6 +823,7 @@ pub fn eval_request(
         rep.train_seed = Some(config.train.seed);
     }
     rep.critic_grid = req.critic_grid;
+    rep.critic_samples = req.critic_samples;
     Ok(rep)
 }
 

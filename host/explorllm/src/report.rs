@@ -32,7 +32,7 @@
 //! configs, a standard error of about 0.1 at success 0.5), while a saved
 //! evaluation of a kept checkpoint has the final evaluation's length. Only
 //! evaluations of the protocol of the run's own final evaluation count: the
-//! agent's mode (not `--stochastic`, not `--critic-grid`), the same detector,
+//! agent's mode (not `--stochastic`, not `--critic-grid` or `--critic-samples`), the same detector,
 //! seen colours and letters. They are matched to a run by ε and seed and to
 //! a column by `train_step / train.checkpoint_every` (checkpoints are taken
 //! at the first episode boundary after each multiple; the final evaluation
@@ -432,6 +432,7 @@ pub fn checkpoint_table(by_eps: &BTreeMap<u64, Vec<&RunData>>, evals: &[EvalRepo
                 e.mode == crate::eval::Method::Agent
                     && !e.stochastic
                     && e.critic_grid.is_none()
+                    && e.critic_samples.is_none()
                     && e.detector == detector
                     && e.epsilon == Some(run.epsilon)
                     && e.train_seed == Some(run.seed)

@@ -140,6 +140,7 @@ fn sweep_runs_skips_finished_runs_and_reports() -> anyhow::Result<()> {
         max_steps: None,
         stochastic: false,
         critic_grid: None,
+        critic_samples: None,
     };
     let mut lines = String::new();
     let mut expected = Vec::new();

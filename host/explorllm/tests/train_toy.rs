@@ -103,6 +103,7 @@ fn trains_evaluates_and_beats_plain_rl() -> anyhow::Result<()> {
         max_steps: None,
         stochastic: false,
         critic_grid: None,
+        critic_samples: None,
     };
     let rep = eval_request(EvalSource::Checkpoint(&t.path().join("eps02")), &reg, &req)?;
     assert_eq!(
@@ -752,6 +753,7 @@ fn the_evaluation_trace_is_every_step_and_agrees_with_the_report() -> anyhow::Re
             max_steps: None,
             stochastic,
             critic_grid: None,
+            critic_samples: None,
         };
         let rep = eval_request(EvalSource::Checkpoint(&run), &reg, &req)?;
         let tr = &rep.trace;
