@@ -137,6 +137,13 @@ pub struct SimSettings {
     pub suction_tolerance_m: f32,
     /// `lift_height_m`: height of the suction tip after a pick (default 0.10).
     pub lift_height_m: f32,
+    /// `failed_pick_penalty`: reward of a short-task pick that does not
+    /// attach (default −0.1, the research code's). With γ = 0.9 and a
+    /// retry that may succeed, a miss costs the critic little more than
+    /// this, so where on a letter the suction holds is a small difference
+    /// in Q (`docs/results/sh-research`); a larger penalty is an
+    /// experiment, not the paper's reward. Zero or negative.
+    pub failed_pick_penalty: f32,
     /// `sh_success_radius_m`: short task success radius, letter to bowl in
     /// xy (default 0.05, research code).
     pub sh_success_radius_m: f32,
@@ -171,6 +178,7 @@ impl Default for SimSettings {
             suction_threshold: 0.75,
             suction_tolerance_m: 0.004,
             lift_height_m: 0.10,
+            failed_pick_penalty: crate::task::SH_FAILED_PICK_PENALTY,
             sh_success_radius_m: 0.05,
             lh_success_radius_m: 0.07,
             depth_noise_m: 0.0,
@@ -228,6 +236,13 @@ impl SimSettings {
                     "`{name}` must be zero or positive, got {v}"
                 )));
             }
+        }
+        if !(self.failed_pick_penalty.is_finite() && self.failed_pick_penalty <= 0.0) {
+            return Err(SimError::Settings(format!(
+                "`failed_pick_penalty` must be zero or negative (a reward for missing would teach \
+                 missing), got {}",
+                self.failed_pick_penalty
+            )));
         }
         if !(self.physics_hz.is_finite() && (240.0..=10_000.0).contains(&self.physics_hz)) {
             return Err(SimError::Settings(format!(

@@ -619,7 +619,8 @@ impl RapierTabletop {
                     shaped = task::WRONG_PRIMITIVE_PENALTY;
                     error = StepError::HighLevel;
                 } else if action.primitive == Primitive::Pick {
-                    shaped = task::sh_pick_reward(dist_pick, attached);
+                    shaped =
+                        task::sh_pick_reward(dist_pick, attached, settings.failed_pick_penalty);
                     error = if pick_target != goal_letter {
                         StepError::HighLevel
                     } else if !attached {

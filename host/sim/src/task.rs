@@ -45,14 +45,16 @@ pub fn sh_instruction(letter: &str, bowl_colour: &str) -> String {
 pub const LH_INSTRUCTION: &str = "Put all letters in the bowl of the corresponding color";
 
 /// Shaped reward of a short-task pick: `dist_px` from the goal letter's
-/// centre, `attached` whether suction took hold.
-pub fn sh_pick_reward(dist_px: f32, attached: bool) -> f32 {
+/// centre, `attached` whether suction took hold, `failed_penalty` the
+/// reward of a pick that did not attach (research code:
+/// [`SH_FAILED_PICK_PENALTY`]).
+pub fn sh_pick_reward(dist_px: f32, attached: bool, failed_penalty: f32) -> f32 {
     let mut r = 0.0;
     if dist_px > SH_PICK_RADIUS_PX {
         r += SH_FAR_PICK_PENALTY;
     }
     if !attached {
-        r += SH_FAILED_PICK_PENALTY;
+        r += failed_penalty;
     }
     r
 }
@@ -86,10 +88,13 @@ mod tests {
 
     #[test]
     fn reward_terms_follow_the_research_code() {
-        assert_eq!(sh_pick_reward(5.0, true), 0.0);
-        assert_eq!(sh_pick_reward(25.0, true), -0.1);
-        assert_eq!(sh_pick_reward(5.0, false), -0.1);
-        assert!((sh_pick_reward(25.0, false) + 0.2).abs() < 1e-6);
+        let f = SH_FAILED_PICK_PENALTY;
+        assert_eq!(sh_pick_reward(5.0, true, f), 0.0);
+        assert_eq!(sh_pick_reward(25.0, true, f), -0.1);
+        assert_eq!(sh_pick_reward(5.0, false, f), -0.1);
+        assert!((sh_pick_reward(25.0, false, f) + 0.2).abs() < 1e-6);
+        assert!((sh_pick_reward(25.0, false, -0.5) + 0.6).abs() < 1e-6);
+        assert_eq!(sh_pick_reward(5.0, true, -0.5), 0.0);
         assert_eq!(sh_place_reward(0.0), 0.0);
         assert!((sh_place_reward(50.0) + 0.05).abs() < 1e-6);
         assert!((sh_place_reward(400.0) + 0.2).abs() < 1e-6);

@@ -90,6 +90,32 @@ fn the_o_fails_at_its_centre_and_succeeds_at_its_rim() {
 }
 
 #[test]
+fn failed_pick_penalty_sets_the_reward_of_a_miss_alone() {
+    let miss = |settings: &str| {
+        let mut sim = RapierTabletop::new().unwrap();
+        sim.configure(settings).unwrap();
+        let obs = sim.reset(3, &sh()).unwrap();
+        let o = obs.objects.iter().position(|o| o.name == "O").unwrap();
+        let [x, y, _] = obs.objects[o].position;
+        let r = sim.step(&pick(px_of(&sim, x, y))).unwrap();
+        assert!(!r.info.attached);
+        let r2 = sim.step(&pick(px_of(&sim, x + 0.0213, y))).unwrap();
+        assert!(r2.info.attached);
+        (r.info.shaped_reward, r2.info.shaped_reward)
+    };
+    let (default_miss, default_hold) = miss("");
+    let (miss_05, hold_05) = miss("failed_pick_penalty = -0.5");
+    assert!(
+        (miss_05 - default_miss + 0.4).abs() < 1e-6,
+        "{miss_05} vs {default_miss}"
+    );
+    assert_eq!(hold_05, default_hold, "a pick that holds is not affected");
+    let mut sim = RapierTabletop::new().unwrap();
+    let e = sim.configure("failed_pick_penalty = 0.2").unwrap_err();
+    assert!(e.to_string().contains("failed_pick_penalty"), "{e}");
+}
+
+#[test]
 fn a_letter_placed_over_its_bowl_lands_inside_and_succeeds() {
     for seed in [1u64, 7, 11] {
         let mut sim = RapierTabletop::new().unwrap();
