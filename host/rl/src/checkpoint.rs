@@ -15,6 +15,7 @@ use crate::buffer::BufferParts;
 use crate::config::SacConfig;
 use crate::error::RlError;
 use crate::kernels::BnStats;
+use crate::network::Encoder;
 use crate::params::ParamSet;
 use crate::sac::Sac;
 use candle_core::Tensor;
@@ -521,14 +522,7 @@ fn apply(sac: &mut Sac, manifest: &Manifest, tensors: &[u8]) -> Result<(), RlErr
     }
     sac.actor_opt.t = manifest.adam_steps[0];
     sac.critic_opt.t = manifest.adam_steps[1];
-    for (enc, s) in [
-        &mut sac.actor.encoder,
-        &mut sac.critic.encoder,
-        &mut sac.critic_target.encoder,
-    ]
-    .into_iter()
-    .zip(bn)
-    {
+    for (enc, s) in encoders_mut(sac).into_iter().zip(bn) {
         if let (Some(dst), Some(s)) = (enc.running_mut(), s) {
             *dst = s;
         }
@@ -547,6 +541,16 @@ fn apply(sac: &mut Sac, manifest: &Manifest, tensors: &[u8]) -> Result<(), RlErr
     sac.ent_opt.v = f64::from_bits(manifest.ent_adam[2]);
     sac.residual_ent = residual;
     Ok(())
+}
+
+/// The encoders whose batch-norm statistics a state holds, in the order of
+/// their `bn.actor`, `bn.critic`, `bn.critic_target` arrays.
+fn encoders_mut(sac: &mut Sac) -> [&mut Encoder; 3] {
+    [
+        &mut sac.actor.encoder,
+        &mut sac.critic.encoder,
+        &mut sac.critic_target.encoder,
+    ]
 }
 
 /// Replaces the networks of `sac` (actor, critic, target critic and their
@@ -619,14 +623,7 @@ pub fn average_into(sac: &mut Sac, others: &[&[u8]]) -> Result<(), RlError> {
             var.set(&Tensor::from_vec(mean(acc), var.shape(), var.device())?)?;
         }
     }
-    for (enc, acc) in [
-        &mut sac.actor.encoder,
-        &mut sac.critic.encoder,
-        &mut sac.critic_target.encoder,
-    ]
-    .into_iter()
-    .zip(bn_sums)
-    {
+    for (enc, acc) in encoders_mut(sac).into_iter().zip(bn_sums) {
         if let (Some(dst), Some(acc)) = (enc.running_mut(), acc) {
             *dst = BnStats::from_slice(&mean(&acc)).expect("36 values");
         }
