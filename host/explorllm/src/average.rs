@@ -1,13 +1,15 @@
 //! `explorllm average`: one checkpoint whose networks are the mean of
 //! several checkpoints of one run (built-in SAC only).
 //!
-//! The mode of a SAC actor trained on this task moves from one checkpoint
-//! to the next (docs/results/sh-research: ±0.15 in success 5 000 steps
-//! apart) while its sampled actions stay good; averaging the weights of
-//! nearby checkpoints of one run, as stochastic weight averaging does,
-//! is the evaluation-time remedy this module offers. The averaged
-//! checkpoint is an ordinary checkpoint folder: `eval`, `qmap` and `frames`
-//! read it unchanged.
+//! Averaging the weights of nearby checkpoints of one run, as stochastic
+//! weight averaging does, is a common evaluation-time remedy for a policy
+//! whose score moves between checkpoints. The averaged checkpoint is an
+//! ordinary checkpoint folder: `eval`, `qmap` and `frames` read it
+//! unchanged. Measured on the short task (docs/results/sh-research, "An
+//! averaged actor and a faster actor"): averages of checkpoints 5 000 or
+//! 1 000 steps apart score level with the newest or below it, because
+//! checkpoints place the residual on a letter differently and their mean
+//! places it at neither.
 
 use std::path::{Path, PathBuf};
 
