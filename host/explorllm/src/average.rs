@@ -18,7 +18,6 @@ use serde::Serialize;
 use crate::checkpoint::{self, Loaded};
 use crate::config::ExperimentConfig;
 use crate::error::{Error, Result};
-use crate::plugins::PluginSpec;
 use crate::train::LoopState;
 
 /// File in an averaged checkpoint naming what it averages.
@@ -84,13 +83,7 @@ pub fn average(sources: &[PathBuf], out: &Path) -> Result<AverageReport> {
         let dir = checkpoint::resolve(s)?;
         let c: Loaded<LoopState> = checkpoint::load(&dir)?;
         let config = ExperimentConfig::parse(&c.config_toml, &dir.join(checkpoint::CONFIG_FILE))?;
-        if config.algorithm.plugin != PluginSpec::Builtin("sac".into()) {
-            return Err(Error::Usage(format!(
-                "{}: average reads the networks of the built-in SAC; this run's learner is `{}`",
-                dir.display(),
-                config.algorithm.plugin
-            )));
-        }
+        crate::qmap::require_builtin_sac(&config, &format!("average ({})", dir.display()))?;
         if let Some((first, fc)) = loaded.first()
             && fc.train.seed != config.train.seed
         {

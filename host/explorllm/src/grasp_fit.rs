@@ -41,7 +41,7 @@ use crate::critic_select::{RESIDUAL_X, RESIDUAL_Y};
 use crate::error::{Error, Result};
 use crate::eval::DetectorChoice;
 use crate::plot::{Series, line_chart};
-use crate::plugins::{PluginSpec, Registry};
+use crate::plugins::Registry;
 use crate::qmap::GraspOracle;
 use crate::rng::derive_seed;
 use crate::train::{build_env, eval_task};
@@ -155,12 +155,7 @@ pub fn grasp_fit(
     progress: &mut dyn FnMut(FitProgress),
 ) -> Result<GraspFitReport> {
     crate::critic_select::check_grid(req.grid).map_err(|e| Error::Usage(format!("--{e}")))?;
-    if config.algorithm.plugin != PluginSpec::Builtin("sac".into()) {
-        return Err(Error::Usage(format!(
-            "grasp-fit trains the built-in SAC's networks; this config's learner is `{}`",
-            config.algorithm.plugin
-        )));
-    }
+    crate::qmap::require_builtin_sac(config, "grasp-fit")?;
     if req.scenes == 0 || req.residuals == 0 || req.updates == 0 || req.test_scenes == 0 {
         return Err(Error::Usage(
             "--scenes, --residuals, --updates and --test-scenes must all be at least 1".into(),

@@ -409,6 +409,18 @@ fn draw(
     Ok(())
 }
 
+/// Refuses a config whose learner is not the built-in SAC, for `what` (a
+/// command or option) that works on that learner's networks.
+pub fn require_builtin_sac(config: &ExperimentConfig, what: &str) -> Result<()> {
+    if config.algorithm.plugin != PluginSpec::Builtin("sac".into()) {
+        return Err(Error::Usage(format!(
+            "{what} works on the networks of the built-in SAC; this config's learner is `{}`",
+            config.algorithm.plugin
+        )));
+    }
+    Ok(())
+}
+
 /// The built-in SAC of a checkpoint, as the concrete type (its critics are
 /// read, not only its actor); `what` names the command for the error.
 pub fn trained_sac(
@@ -416,12 +428,7 @@ pub fn trained_sac(
     c: &checkpoint::Loaded<LoopState>,
     what: &str,
 ) -> Result<explorllm_rl::Sac> {
-    if config.algorithm.plugin != PluginSpec::Builtin("sac".into()) {
-        return Err(Error::Usage(format!(
-            "{what} reads the networks of the built-in SAC; this run's learner is `{}`",
-            config.algorithm.plugin
-        )));
-    }
+    require_builtin_sac(config, what)?;
     let seed = (config.train.seed & (i64::MAX as u64)) as i64;
     let settings = if config.algorithm.settings.contains_key("seed") {
         config.algorithm.settings_text(&[])
