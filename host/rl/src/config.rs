@@ -110,6 +110,18 @@ pub struct SacConfig {
     /// (`docs/results/sh-research/README.md`, "What the network can learn").
     /// Not the paper's network.
     pub shared_encoder: bool,
+    /// Each sampled transition is turned by `k · 90°`, `k ~ U{0..3}`: every
+    /// crop of its observation and next observation, and its residual
+    /// ([`crate::augment`]). Picks and places are unchanged by a turn of the
+    /// world about each detected centre, so this shows the critic each
+    /// stored residual under four orientations of the letter. Why:
+    /// `explorllm grasp-fit` finds that the critic needs about 10 000
+    /// labelled picks at diverse residuals to tell where the suction holds
+    /// (2 500 leave it at chance), more than a 45 000-step run gives it
+    /// (`docs/results/sh-research/README.md`). Attention network only.
+    /// False: the paper. Left out of the manifest when false.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub rotation_augment: bool,
     /// Adam β₁ (PyTorch: 0.9).
     pub adam_beta1: f64,
     /// Adam β₂ (PyTorch: 0.999).
@@ -142,6 +154,7 @@ impl Default for SacConfig {
             net_arch: vec![256, 256],
             final_pool: true,
             shared_encoder: false,
+            rotation_augment: false,
             adam_beta1: 0.9,
             adam_beta2: 0.999,
             adam_eps: 1e-8,
@@ -245,6 +258,15 @@ impl SacConfig {
             && !(v > 0.0 && v.is_finite())
         {
             return Err(format!("residual_ent_coef_init must be positive, got {v}"));
+        }
+        if self.rotation_augment
+            && (!matches!(self.policy, PolicyKind::Attention { .. }) || self.action_dim < 2)
+        {
+            return Err(
+                "rotation_augment turns crops and the residual (the action's last two \
+                 dimensions): it needs the attention policy; remove it for an MLP policy"
+                    .into(),
+            );
         }
         Ok(())
     }

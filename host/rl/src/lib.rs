@@ -23,6 +23,7 @@
 //! ```
 
 pub mod adam;
+pub mod augment;
 pub mod bench;
 pub mod buffer;
 pub mod checkpoint;

@@ -17,6 +17,7 @@
 //! actor's gradient is the same.
 
 use crate::adam::{Adam, ScalarAdam};
+use crate::augment;
 use crate::buffer::{ObsLayout, ObsRecord, ReplayBuffer, Sample};
 use crate::config::{PolicyKind, SacConfig};
 use crate::error::RlError;
@@ -674,6 +675,19 @@ impl Sac {
             rewards,
             dones,
         } = self.buffer.sample(b, &mut self.rng_sample)?;
+        let (mut obs_crops, mut next_crops, mut actions) = (obs_crops, next_crops, actions);
+        if self.cfg.rotation_augment {
+            // The turns come from the sampling stream, which checkpoints
+            // keep, so a resumed run draws the same turns.
+            augment::rotate_rows(
+                &mut obs_crops,
+                &mut next_crops,
+                &mut actions,
+                self.buffer.layout().crop_bytes,
+                a,
+                &mut self.rng_sample,
+            );
+        }
         let objects = self.objects();
         let obs = obs::batch_from_rows(obs_crops, &obs_floats, n, objects)?;
         let next = obs::batch_from_rows(next_crops, &next_floats, n, objects)?;

@@ -375,7 +375,47 @@ fn resume_from_checkpoint_equals_an_uninterrupted_run() -> Result<()> {
     resume_equals_uninterrupted(SacConfig {
         shared_encoder: true,
         ..attention_cfg()
+    })?;
+    // Turned minibatches: the turns come from the checkpointed sampling stream.
+    resume_equals_uninterrupted(SacConfig {
+        rotation_augment: true,
+        ..attention_cfg()
     })
+}
+
+/// `rotation_augment` changes what an update sees (same seed, same data,
+/// other losses), is refused for the MLP policy, and is left out of the
+/// manifest when false.
+#[test]
+fn rotation_augment_turns_the_minibatch_and_needs_crops() -> Result<()> {
+    let run = |cfg: SacConfig| -> Result<Vec<(String, u64)>> {
+        let mut sac = Sac::new(cfg, 4)?;
+        fill_attention(&mut sac, 20, 1)?;
+        Ok(metric_bits(&sac.train(2)?))
+    };
+    let plain = run(attention_cfg())?;
+    assert_eq!(run(attention_cfg())?, plain);
+    let turned = SacConfig {
+        rotation_augment: true,
+        ..attention_cfg()
+    };
+    let t = run(turned.clone())?;
+    assert_eq!(run(turned)?, t, "augmented updates are not deterministic");
+    assert_ne!(t, plain, "the augmentation changed nothing");
+    let mlp = SacConfig {
+        policy: PolicyKind::Mlp { obs_dim: 4 },
+        action_dim: 2,
+        rotation_augment: true,
+        ..SacConfig::default()
+    };
+    let e = mlp.validate().unwrap_err();
+    assert!(
+        e.contains("rotation_augment") && e.contains("attention"),
+        "{e}"
+    );
+    let toml = toml::to_string(&SacConfig::default())?;
+    assert!(!toml.contains("rotation_augment"), "{toml}");
+    Ok(())
 }
 
 /// Every parameter's values, by name.
