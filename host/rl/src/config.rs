@@ -114,12 +114,13 @@ pub struct SacConfig {
     /// crop of its observation and next observation, and its residual
     /// ([`crate::augment`]). Picks and places are unchanged by a turn of the
     /// world about each detected centre, so this shows the critic each
-    /// stored residual under four orientations of the letter. Why:
-    /// `explorllm grasp-fit` finds that the critic needs about 10 000
-    /// labelled picks at diverse residuals to tell where the suction holds
-    /// (2 500 leave it at chance), more than a 45 000-step run gives it
-    /// (`docs/results/sh-research/README.md`). Attention network only.
-    /// False: the paper. Left out of the manifest when false.
+    /// stored residual under four orientations of the letter. Measured
+    /// (`docs/results/sh-research/README.md`, "How many picks the critic
+    /// needs"): in `explorllm grasp-fit` 2 500 labelled picks leave the
+    /// critic at chance and turned they teach it what 10 000 plain ones do;
+    /// in training (three seeds) the task is learned earlier, but the mode
+    /// and the critic's grasp end where they were without it. Attention
+    /// network only. False: the paper. Left out of the manifest when false.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub rotation_augment: bool,
     /// Adam β₁ (PyTorch: 0.9).
