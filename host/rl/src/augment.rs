@@ -15,13 +15,19 @@
 //! al., 2020) and equivariant SAC for picking (Wang et al., 2022) build into
 //! their networks; the paper's network is unchanged.
 //!
-//! Exactness: the crop turns about its own centre, crop pixel `(14, 14)`'s
-//! corner, and the residual about the detected centre, which lies up to one
-//! crop pixel from it (the crop's origin is the centre's pixel less 14), so
-//! a turned residual can point up to about 1.4 crop pixels from the turned
-//! point of the letter. The observation's other features (centres, goals,
-//! in-hand flags, letter indices) are not turned: they say where objects are
-//! on the table and which is which, which no residual depends on.
+//! Exactness: the crop turns about its own centre (the corner of crop pixel
+//! `(14, 14)`) and the residual about the detected centre, which lies
+//! inside that pixel, off the corner by the centre's sub-pixel position `f`
+//! (the crop's origin is the centre's image pixel less half the crop). A
+//! turned residual therefore points `R f − f` away from the turned point of
+//! the letter: at most 2 image pixels, about 1 on average, at any
+//! `crop_scale`. The residual is left uncorrected: the learner does not
+//! know the image's size, which `f` needs (the observation's centres are
+//! normalised), and `explorllm grasp-fit` finds the turned picks as useful
+//! as four times as many plain ones. The observation's other features
+//! (centres, goals, in-hand flags, letter indices) are not turned: they say
+//! where objects are on the table and which is which, which no residual
+//! depends on.
 
 use crate::kernels::geometry::{CROP, CROP_LEN, IN_C, PH, PLANE_STORED};
 use rand::Rng;

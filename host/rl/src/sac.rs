@@ -667,15 +667,14 @@ impl Sac {
         let a = self.cfg.action_dim;
         let Sample {
             n,
-            obs_crops,
+            mut obs_crops,
             obs_floats,
-            next_crops,
+            mut next_crops,
             next_floats,
-            actions,
+            mut actions,
             rewards,
             dones,
         } = self.buffer.sample(b, &mut self.rng_sample)?;
-        let (mut obs_crops, mut next_crops, mut actions) = (obs_crops, next_crops, actions);
         if self.cfg.rotation_augment {
             // The turns come from the sampling stream, which checkpoints
             // keep, so a resumed run draws the same turns.
