@@ -118,13 +118,15 @@ pub fn rotate_rows(
             .par_chunks_exact_mut(crop_bytes)
             .zip(&turns)
             .filter(|(_, k)| **k != 0)
-            .for_each(|(row, &k)| {
-                let mut tmp = vec![0u8; CROP_LEN];
-                for crop in row.chunks_exact_mut(CROP_LEN) {
-                    rotate_crop(crop, k, &mut tmp);
-                    crop.copy_from_slice(&tmp);
-                }
-            });
+            .for_each_init(
+                || vec![0u8; CROP_LEN],
+                |tmp, (row, &k)| {
+                    for crop in row.chunks_exact_mut(CROP_LEN) {
+                        rotate_crop(crop, k, tmp);
+                        crop.copy_from_slice(tmp);
+                    }
+                },
+            );
     }
     for (a, &k) in actions.chunks_exact_mut(action_dim).zip(&turns) {
         let (x, y) = rotate_residual(a[action_dim - 2], a[action_dim - 1], k);
