@@ -218,11 +218,17 @@ pub fn grasp_fit(
                 Point { x: rx, y: ry },
             )
             .map_err(|e| Error::Usage(format!("a labelled pick does not encode: {e}")))?;
+            // Terminal, so Q never reads the next observation; a hold head
+            // (`pick_hold_coef`) reads its in-hand flag as the label.
+            let mut next = perceived.agent.clone();
+            if hold {
+                next.in_hand[obj] = 1.0;
+            }
             sac.observe(&Transition {
                 observation: perceived.agent.clone(),
                 action,
                 reward: f32::from(u8::from(hold)),
-                next_observation: perceived.agent.clone(),
+                next_observation: next,
                 terminated: true,
                 truncated: false,
             })

@@ -80,6 +80,10 @@ pub struct QmapScene {
     pub mode_graspable: bool,
     /// Whether the cup would hold at the critic's best residual.
     pub best_graspable: bool,
+    /// With a hold head (`pick_hold_coef`): whether the cup would hold at
+    /// the grid residual the head rates likeliest to hold.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hold_best_graspable: Option<bool>,
     /// Fraction of the grid where the cup would hold.
     pub graspable_fraction: f32,
     /// The PNG written.
@@ -97,6 +101,9 @@ pub struct QmapLetter {
     pub mode_graspable: f64,
     /// Fraction in which the critic's best grid point is graspable.
     pub best_graspable: f64,
+    /// With a hold head: fraction in which its likeliest grid point is graspable.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hold_best_graspable: Option<f64>,
     /// Mean σ of the residual (both axes), pixels.
     pub mean_sigma_px: f64,
     /// Mean distance of the mode from the detected centre, pixels.
@@ -528,6 +535,12 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
         ];
         let mode_graspable = holds(mode_px[0], mode_px[1]);
         let best_graspable = grasp[best_i];
+        // The hold head's likeliest grid point (its last row is the mode's).
+        let hold_best_graspable = p.hold[..p.hold.len().min(g * g)]
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .map(|(i, _)| grasp[i]);
         let name = perceived.objects[obj].name.clone();
         let label = perceived.objects[obj]
             .label
@@ -595,6 +608,7 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
             q_worst,
             mode_graspable,
             best_graspable,
+            hold_best_graspable,
             graspable_fraction: grasp.iter().filter(|&&h| h).count() as f32 / (g * g) as f32,
             png: png.display().to_string(),
         });
@@ -635,6 +649,10 @@ fn per_letter(scenes: &[QmapScene]) -> Vec<QmapLetter> {
                 scenes: v.len() as u32,
                 mode_graspable: frac(&|s| s.mode_graspable),
                 best_graspable: frac(&|s| s.best_graspable),
+                hold_best_graspable: v
+                    .iter()
+                    .all(|s| s.hold_best_graspable.is_some())
+                    .then(|| frac(&|s| s.hold_best_graspable == Some(true))),
                 mean_sigma_px: mean(&|s| f64::from(s.sigma_px[0] + s.sigma_px[1]) / 2.0),
                 mean_mode_radius_px: mean(&|s| radius(s.mode_px)),
                 mean_best_radius_px: mean(&|s| radius(s.best_q_px)),
@@ -704,6 +722,7 @@ mod tests {
             q_worst: -1.0,
             mode_graspable: mode,
             best_graspable: true,
+            hold_best_graspable: None,
             graspable_fraction: 0.3,
             png: String::new(),
         };

@@ -123,6 +123,26 @@ pub struct SacConfig {
     /// network only. False: the paper. Left out of the manifest when false.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub rotation_augment: bool,
+    /// Weight of an auxiliary loss that teaches the critic whether an action
+    /// leaves an object in the gripper (0: off, the paper). Each Q head gets a
+    /// second output, a logit sharing all of Q's hidden layers
+    /// ([`crate::network::Critic`]), fitted by binary cross-entropy on every
+    /// sampled transition whose observation holds nothing: the label is
+    /// whether its next observation holds something (the gripper's in-hand
+    /// flags, which the observation carries; no simulator state). The loss
+    /// is the mean over those rows, summed over the two heads, times this
+    /// weight, and its gradient joins the critic's. Q's own target is
+    /// untouched. Why: `explorllm grasp-fit` fits the same critic to 0/1
+    /// hold labels and finds a holding point in 0.94–0.98 of held-out
+    /// scenes, while the RL critic, fitted to soft Bellman targets in which
+    /// a miss costs 0.1 and a retry, does no better than chance
+    /// (`docs/results/sh-research/README.md`, "How many picks the critic
+    /// needs"); the auxiliary task gives its hidden layers grasp-fit's
+    /// signal (the auxiliary-task idea of UNREAL, Jaderberg et al., 2017).
+    /// Not the paper's method. Attention network only. Left out of the
+    /// manifest when 0.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub pick_hold_coef: f64,
     /// Adam β₁ (PyTorch: 0.9).
     pub adam_beta1: f64,
     /// Adam β₂ (PyTorch: 0.999).
@@ -156,6 +176,7 @@ impl Default for SacConfig {
             final_pool: true,
             shared_encoder: false,
             rotation_augment: false,
+            pick_hold_coef: 0.0,
             adam_beta1: 0.9,
             adam_beta2: 0.999,
             adam_eps: 1e-8,
@@ -269,6 +290,24 @@ impl SacConfig {
                     .into(),
             );
         }
+        if !(self.pick_hold_coef.is_finite() && self.pick_hold_coef >= 0.0) {
+            return Err(format!(
+                "pick_hold_coef must be 0 (off) or positive, got {}",
+                self.pick_hold_coef
+            ));
+        }
+        if self.pick_hold_coef > 0.0 && !matches!(self.policy, PolicyKind::Attention { .. }) {
+            return Err(
+                "pick_hold_coef reads the gripper's in-hand flags of the attention \
+                 observation: it needs the attention policy; set it to 0 for an MLP policy"
+                    .into(),
+            );
+        }
         Ok(())
     }
+}
+
+/// Serde's test for leaving a zero weight out of the manifest.
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }

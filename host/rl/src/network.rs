@@ -420,32 +420,60 @@ impl Actor {
 }
 
 /// SB3's continuous critic: one encoder shared by the twin Q heads.
+///
+/// With a hold head ([`SacConfig::pick_hold_coef`](crate::SacConfig::pick_hold_coef)
+/// above 0) each Q head's last layer has a second output: the logit of the
+/// probability that the action leaves an object in the gripper, sharing
+/// every hidden layer with Q.
 #[derive(Debug, Clone)]
 pub struct Critic {
     /// The critic's encoder (shared by both Q heads).
     pub encoder: Encoder,
     q: [DenseMlp; 2],
+    /// Outputs per Q head: 1, or 2 with the hold logit.
+    outputs: usize,
+}
+
+/// One Q head's forward pass: its Q values, its hold logits (empty without
+/// a hold head) and the tape for the backward pass.
+#[derive(Debug, Clone)]
+pub struct QHead {
+    /// `Q(s, a)` per row.
+    pub q: Vec<f32>,
+    /// Hold logit per row (empty without a hold head).
+    pub hold_logit: Vec<f32>,
+    /// The forward pass, for [`Critic::q_backward`].
+    pub tape: Tape,
 }
 
 impl Critic {
     /// Builds the critic; parameters go to `init`'s set under its prefix.
+    /// `hold_head` adds the hold logit to each Q head's last layer.
     pub fn new(
         init: &mut Init,
         spec: EncoderSpec,
         net_arch: &[usize],
         action_dim: usize,
+        hold_head: bool,
         path: KernelPath,
     ) -> Result<Self> {
         let encoder = spec.build(init, path)?;
+        let outputs = 1 + usize::from(hold_head);
         let mut dims = vec![encoder.features() + action_dim];
         dims.extend_from_slice(net_arch);
-        dims.push(1);
+        dims.push(outputs);
         let q0 = DenseMlp::new(init, "qf0", &dims, false)?;
         let q1 = DenseMlp::new(init, "qf1", &dims, false)?;
         Ok(Critic {
             encoder,
             q: [q0, q1],
+            outputs,
         })
+    }
+
+    /// Whether the Q heads carry the hold logit.
+    pub fn has_hold_head(&self) -> bool {
+        self.outputs == 2
     }
 
     /// Encoder features of a batch.
@@ -467,26 +495,71 @@ impl Critic {
         self.encoder.apply_stats(stats);
     }
 
-    /// Both Q values (`[rows]` each) of `x = features ‖ action`, with tapes.
-    pub fn q_values(&self, x: &Tensor) -> Result<[(Vec<f32>, Tape); 2]> {
+    /// Both Q heads on `x = features ‖ action`: Q values (`[rows]` each),
+    /// hold logits when the heads have them, tapes.
+    pub fn heads(&self, x: &Tensor) -> Result<[QHead; 2]> {
+        let split = |r: Result<(Vec<f32>, Tape)>| -> Result<QHead> {
+            let (out, tape) = r?;
+            if self.outputs == 1 {
+                return Ok(QHead {
+                    q: out,
+                    hold_logit: Vec::new(),
+                    tape,
+                });
+            }
+            let (q, hold_logit) = out.chunks_exact(2).map(|p| (p[0], p[1])).unzip();
+            Ok(QHead {
+                q,
+                hold_logit,
+                tape,
+            })
+        };
         // Independent heads: side by side.
-        let (a, b) = rayon::join(|| self.q[0].forward(x), || self.q[1].forward(x));
+        let (a, b) = rayon::join(
+            || split(self.q[0].forward(x)),
+            || split(self.q[1].forward(x)),
+        );
         Ok([a?, b?])
     }
 
-    /// Backward through Q head `i` from `∂L/∂Qᵢ`; returns `∂L/∂x`.
+    /// Both Q values (`[rows]` each) of `x = features ‖ action`, with tapes.
+    pub fn q_values(&self, x: &Tensor) -> Result<[(Vec<f32>, Tape); 2]> {
+        let [a, b] = self.heads(x)?;
+        Ok([(a.q, a.tape), (b.q, b.tape)])
+    }
+
+    /// The gradient of a head's outputs from `∂L/∂Q` and `∂L/∂logit`
+    /// (`dhold` empty: no gradient to the logit).
+    fn output_grad(&self, dq: Vec<f32>, dhold: &[f32]) -> Vec<f32> {
+        if self.outputs == 1 {
+            return dq;
+        }
+        let mut g = vec![0.0f32; 2 * dq.len()];
+        for (r, d) in dq.iter().enumerate() {
+            g[2 * r] = *d;
+            if let Some(h) = dhold.get(r) {
+                g[2 * r + 1] = *h;
+            }
+        }
+        g
+    }
+
+    /// Backward through Q head `i` from `∂L/∂Qᵢ` and, with a hold head,
+    /// `∂L/∂logitᵢ` (`dhold`, empty for none); returns `∂L/∂x`.
     pub fn q_backward(
         &self,
         i: usize,
         tape: &Tape,
         dq: Vec<f32>,
+        dhold: &[f32],
         grads: &mut Grads,
     ) -> Result<Vec<f32>> {
-        self.q[i].backward(tape, dq, grads)
+        self.q[i].backward(tape, self.output_grad(dq, dhold), grads)
     }
 
-    /// Backward through Q head `i` to its input only (no parameter gradients).
+    /// Backward through Q head `i` to its input only (no parameter
+    /// gradients), from `∂L/∂Qᵢ`.
     pub fn q_backward_input(&self, i: usize, tape: &Tape, dq: Vec<f32>) -> Result<Vec<f32>> {
-        self.q[i].backward_input(tape, dq)
+        self.q[i].backward_input(tape, self.output_grad(dq, &[]))
     }
 }

@@ -129,3 +129,61 @@ pub fn batch_from_rows(
         }
     }
 }
+
+/// The hold labels of `rows` stored transitions (attention layout over
+/// `objects` slots): for a row whose observation has nothing in the gripper,
+/// 1 when its next observation has something in it and 0 when not; `None`
+/// for a row that already holds an object. The in-hand flag is the third
+/// per-object value of [`record_from_agent`]'s layout.
+pub fn hold_labels(
+    obs_floats: &[f32],
+    next_floats: &[f32],
+    rows: usize,
+    objects: usize,
+) -> Vec<Option<f32>> {
+    let per = objects * (EXTRAS + 1);
+    let holds = |row: &[f32]| (0..objects).any(|i| row[i * EXTRAS + 2] > 0.5);
+    (0..rows)
+        .map(|r| {
+            let span = r * per..(r + 1) * per;
+            if holds(&obs_floats[span.clone()]) {
+                None
+            } else {
+                Some(f32::from(u8::from(holds(&next_floats[span]))))
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One stored row over two objects with the given in-hand flags.
+    fn row(in_hand: [f32; 2]) -> Vec<f32> {
+        let mut v = Vec::new();
+        for h in in_hand {
+            v.extend_from_slice(&[0.1, 0.2, h, 0.0, 1.0, 0.5]);
+        }
+        v.extend_from_slice(&[1.0, 1.0]);
+        v
+    }
+
+    #[test]
+    fn hold_labels_read_the_in_hand_flags() {
+        // Rows: a pick that held the second object, a missed pick, a place
+        // (something held before: no label), a place that put it down.
+        let obs: Vec<f32> = [[0.0, 0.0], [0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]
+            .into_iter()
+            .flat_map(row)
+            .collect();
+        let next: Vec<f32> = [[0.0, 1.0], [0.0, 0.0], [1.0, 0.0], [0.0, 0.0]]
+            .into_iter()
+            .flat_map(row)
+            .collect();
+        assert_eq!(
+            hold_labels(&obs, &next, 4, 2),
+            vec![Some(1.0), Some(0.0), None, None]
+        );
+    }
+}

@@ -125,6 +125,10 @@ pub struct Probe {
     pub q1: Vec<f32>,
     /// The second critic's Q of each probed action.
     pub q2: Vec<f32>,
+    /// With a hold head ([`SacConfig::pick_hold_coef`]): the probability
+    /// that each probed action leaves an object in the gripper, the mean of
+    /// the two heads' (empty without one).
+    pub hold: Vec<f32>,
 }
 
 /// Reparameterised sample of SB3's squashed diagonal Gaussian from noise `ε`.
@@ -346,6 +350,7 @@ impl Sac {
             spec,
             &cfg.net_arch,
             a,
+            cfg.pick_hold_coef > 0.0,
             path,
         )?;
         let mut target_params = ParamSet::default();
@@ -358,6 +363,7 @@ impl Sac {
             spec,
             &cfg.net_arch,
             a,
+            cfg.pick_hold_coef > 0.0,
             path,
         )?;
         let actor_opt = Adam::new(
@@ -548,7 +554,7 @@ impl Sac {
             .map(|l| l.clamp(LOG_STD_MIN, LOG_STD_MAX))
             .collect();
         let n = actions.len();
-        let (mut q1, mut q2) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        let (mut q1, mut q2, mut hold) = (Vec::new(), Vec::new(), Vec::new());
         if n > 0 {
             let fc = self
                 .critic
@@ -559,15 +565,23 @@ impl Sac {
             let repeated: Vec<f32> = fc.iter().copied().cycle().take(fc.len() * n).collect();
             let flat: Vec<f32> = actions.iter().flatten().copied().collect();
             let x = concat_rows(&repeated, &flat, n)?;
-            let [(p1, _), (p2, _)] = self.critic.q_values(&x)?;
-            q1 = p1;
-            q2 = p2;
+            let [h1, h2] = self.critic.heads(&x)?;
+            let sigmoid = |l: f32| 1.0 / (1.0 + (-l).exp());
+            hold = h1
+                .hold_logit
+                .iter()
+                .zip(&h2.hold_logit)
+                .map(|(a, b)| 0.5 * (sigmoid(*a) + sigmoid(*b)))
+                .collect();
+            q1 = h1.q;
+            q2 = h2.q;
         }
         Ok(Probe {
             mu: head.mu,
             log_std,
             q1,
             q2,
+            hold,
         })
     }
 
@@ -734,7 +748,7 @@ impl Sac {
                         let (f, st) = critic.features_stats(&obs, Mode::Train)?;
                         let fc = f.detach().flatten_all()?.to_vec1::<f32>()?;
                         let x = concat_rows(&fc, &actions, n)?;
-                        let q = critic.q_values(&x)?;
+                        let q = critic.heads(&x)?;
                         Ok((f, st, fc.len() / n, q))
                     },
                 )
@@ -742,7 +756,9 @@ impl Sac {
         );
         let (st_next, h_next) = r_next?;
         let f_target = r_target?;
-        let (f_critic, st_critic, width, [(q1, t1), (q2, t2)]) = r_critic?;
+        let (f_critic, st_critic, width, [head1, head2]) = r_critic?;
+        let (q1, t1, hold1) = (head1.q, head1.tape, head1.hold_logit);
+        let (q2, t2, hold2) = (head2.q, head2.tape, head2.hold_logit);
         // `f_actor` is `None` with a shared encoder: the actor's gradient stops at its head.
         let (f_actor, head) = match r_actor? {
             Some((f, st, head)) => {
@@ -820,16 +836,51 @@ impl Sac {
             d1[r] = e1 * inv_n;
             d2[r] = e2 * inv_n;
         }
+        // The hold head: J_hold = c · Σᵢ mean over rows that held nothing of
+        // BCE(σ(logitᵢ), label), the label read off the next observation.
+        let mut hold_metrics = Vec::new();
+        let (mut dh1, mut dh2) = (Vec::new(), Vec::new());
+        if self.cfg.pick_hold_coef > 0.0
+            && let Some(objects) = objects
+        {
+            let labels = obs::hold_labels(&obs_floats, &next_floats, n, objects);
+            let rows = labels.iter().flatten().count();
+            let coef = self.cfg.pick_hold_coef as f32;
+            let (mut loss, mut correct, mut held) = (0.0f64, 0usize, 0usize);
+            dh1 = vec![0.0f32; n];
+            dh2 = vec![0.0f32; n];
+            for (r, label) in labels.iter().enumerate() {
+                let Some(y) = *label else { continue };
+                held += usize::from(y > 0.5);
+                for (logit, d) in [(hold1[r], &mut dh1[r]), (hold2[r], &mut dh2[r])] {
+                    let p = 1.0 / (1.0 + (-logit).exp());
+                    // BCE with logits, the stable form: max(l, 0) − l·y + ln(1 + e^−|l|).
+                    loss += f64::from(logit.max(0.0) - logit * y + (-logit.abs()).exp().ln_1p());
+                    correct += usize::from((p > 0.5) == (y > 0.5));
+                    *d = coef * (p - y) / rows as f32;
+                }
+            }
+            if rows > 0 {
+                hold_metrics = vec![
+                    ("hold_loss".to_string(), loss / rows as f64),
+                    (
+                        "hold_accuracy".to_string(),
+                        correct as f64 / (2 * rows) as f64,
+                    ),
+                    ("hold_rate".to_string(), held as f64 / rows as f64),
+                ];
+            }
+        }
         // The twin heads' backward passes touch disjoint parameters: side by side.
         let critic = &self.critic;
         let (r1, r2) = rayon::join(
             || -> candle_core::Result<_> {
                 let mut g = Grads::new();
-                Ok((critic.q_backward(0, &t1, d1, &mut g)?, g))
+                Ok((critic.q_backward(0, &t1, d1, &dh1, &mut g)?, g))
             },
             || -> candle_core::Result<_> {
                 let mut g = Grads::new();
-                Ok((critic.q_backward(1, &t2, d2, &mut g)?, g))
+                Ok((critic.q_backward(1, &t2, d2, &dh2, &mut g)?, g))
             },
         );
         let ((dx1, mut grads), (dx2, grads2)) = (r1?, r2?);
@@ -937,6 +988,7 @@ impl Sac {
             ),
         ];
         metrics.extend(residual_metrics);
+        metrics.extend(hold_metrics);
         Ok(metrics)
     }
 

@@ -380,6 +380,11 @@ fn resume_from_checkpoint_equals_an_uninterrupted_run() -> Result<()> {
     resume_equals_uninterrupted(SacConfig {
         rotation_augment: true,
         ..attention_cfg()
+    })?;
+    // The hold head: its logits are part of the critic's parameters.
+    resume_equals_uninterrupted(SacConfig {
+        pick_hold_coef: 1.0,
+        ..attention_cfg()
     })
 }
 
@@ -415,6 +420,112 @@ fn rotation_augment_turns_the_minibatch_and_needs_crops() -> Result<()> {
     );
     let toml = toml::to_string(&SacConfig::default())?;
     assert!(!toml.contains("rotation_augment"), "{toml}");
+    Ok(())
+}
+
+/// Picks from empty-handed observations that hold exactly when the
+/// residual's x is positive: the hold label is a function of the action.
+fn fill_picks(sac: &mut Sac, n: usize, seed: u64) -> Result<()> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    for _ in 0..n {
+        let mut o = random_observation(&mut rng, 6);
+        o.in_hand = vec![0.0; 6];
+        let action: Vec<f32> = (0..ACTION_DIM)
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
+        let held = action[ACTION_DIM - 2] > 0.0;
+        let mut next = o.clone();
+        next.in_hand[0] = f32::from(u8::from(held));
+        sac.observe(&Transition {
+            observation: o,
+            action,
+            reward: if held { 0.0 } else { -0.1 },
+            next_observation: next,
+            terminated: false,
+            truncated: false,
+        })?;
+    }
+    Ok(())
+}
+
+fn metric(m: &[explorllm_api::Metric], name: &str) -> Option<f64> {
+    m.iter().find(|m| m.name == name).map(|m| m.value)
+}
+
+/// `pick_hold_coef` fits the hold logit to the next observation's in-hand
+/// flags (here a function of the residual, learned far above chance), its
+/// gradient reaches the shared layers (Q's loss changes), it is reported
+/// only when on, refused for the MLP policy and left out of the manifest
+/// when 0.
+#[test]
+fn pick_hold_head_learns_which_actions_hold() -> Result<()> {
+    let cfg = SacConfig {
+        batch_size: 32,
+        buffer_size: 512,
+        pick_hold_coef: 1.0,
+        ..attention_cfg()
+    };
+    let mut sac = Sac::new(cfg.clone(), 3)?;
+    fill_picks(&mut sac, 512, 5)?;
+    let first = sac.train(1)?;
+    let acc0 = metric(&first, "hold_accuracy").expect("hold_accuracy is reported");
+    let rate = metric(&first, "hold_rate").expect("hold_rate is reported");
+    assert!((0.2..0.8).contains(&rate), "label rate {rate}");
+    let mut last = Vec::new();
+    for _ in 0..60 {
+        let m = sac.train(10)?;
+        last.push(metric(&m, "hold_accuracy").expect("hold_accuracy"));
+    }
+    let tail: f64 = last[last.len() - 5..].iter().sum::<f64>() / 5.0;
+    assert!(
+        tail > 0.9,
+        "the hold head did not learn a threshold on the residual: accuracy {acc0} -> {tail}"
+    );
+
+    // A negligible weight builds the same network (the head is there, the
+    // first losses agree) and, because the hold gradient joins Q's hidden
+    // layers, Q's loss parts from the full weight's after an update.
+    // Without the head (0) no hold metrics are reported.
+    let loss_with = |coef: f64| -> Result<Vec<f64>> {
+        let mut sac = Sac::new(
+            SacConfig {
+                pick_hold_coef: coef,
+                ..cfg.clone()
+            },
+            3,
+        )?;
+        fill_picks(&mut sac, 512, 5)?;
+        let mut v = Vec::new();
+        for _ in 0..3 {
+            let m = sac.train(1)?;
+            assert_eq!(metric(&m, "hold_loss").is_some(), coef > 0.0);
+            v.push(metric(&m, "critic_loss").expect("critic_loss"));
+        }
+        Ok(v)
+    };
+    loss_with(0.0)?;
+    let (faint, on) = (loss_with(1e-12)?, loss_with(1.0)?);
+    assert_eq!(faint[0], on[0], "the same seed built other networks");
+    assert_ne!(faint[2], on[2], "the hold loss did not reach the critic");
+
+    let mlp = SacConfig {
+        policy: PolicyKind::Mlp { obs_dim: 4 },
+        action_dim: 2,
+        pick_hold_coef: 1.0,
+        ..SacConfig::default()
+    };
+    let e = mlp.validate().unwrap_err();
+    assert!(
+        e.contains("pick_hold_coef") && e.contains("attention"),
+        "{e}"
+    );
+    let bad = SacConfig {
+        pick_hold_coef: -1.0,
+        ..attention_cfg()
+    };
+    assert!(bad.validate().unwrap_err().contains("pick_hold_coef"));
+    let toml = toml::to_string(&SacConfig::default())?;
+    assert!(!toml.contains("pick_hold_coef"), "{toml}");
     Ok(())
 }
 
