@@ -139,8 +139,12 @@ pub struct SacConfig {
     /// (`docs/results/sh-research/README.md`, "How many picks the critic
     /// needs"); the auxiliary task gives its hidden layers grasp-fit's
     /// signal (the auxiliary-task idea of UNREAL, Jaderberg et al., 2017).
-    /// Not the paper's method. Attention network only. Left out of the
-    /// manifest when 0.
+    /// Measured at 1.0 (same document, "An auxiliary hold head", two seeds):
+    /// worse, not better. The head ranks residuals no better than Q, and its
+    /// loss, 7–90 times the critic's, takes over the shared layers with a
+    /// label that is the same for every letter, so the letter choice falls
+    /// to chance. Not the paper's method. Attention network only. Left out
+    /// of the manifest when 0.
     #[serde(skip_serializing_if = "is_zero")]
     pub pick_hold_coef: f64,
     /// Adam β₁ (PyTorch: 0.9).
