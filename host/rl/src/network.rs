@@ -471,11 +471,6 @@ impl Critic {
         })
     }
 
-    /// Whether the Q heads carry the hold logit.
-    pub fn has_hold_head(&self) -> bool {
-        self.outputs == 2
-    }
-
     /// Encoder features of a batch.
     pub fn features(&mut self, obs: &ObsBatch, mode: Mode) -> Result<Tensor> {
         self.encoder.forward(obs, mode)
