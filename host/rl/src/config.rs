@@ -20,6 +20,24 @@ pub enum PolicyKind {
     },
 }
 
+/// What the hold head ([`SacConfig::pick_hold_coef`]) is taught to predict.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum HoldLabel {
+    /// 1 when the next observation has any object in the gripper.
+    #[default]
+    Any,
+    /// 1 when the next observation has the object to pick in the gripper
+    /// (the first goal flag of the attention observation, short horizon).
+    Instructed,
+}
+
+impl HoldLabel {
+    fn is_any(&self) -> bool {
+        *self == HoldLabel::Any
+    }
+}
+
 /// Soft Actor-Critic settings. Defaults are the paper's authors' (learning
 /// rate, γ, batch, τ: DESIGN.md §3) and Stable-Baselines3 2.x's `SAC` for
 /// everything they left unsaid.
@@ -147,6 +165,18 @@ pub struct SacConfig {
     /// of the manifest when 0.
     #[serde(skip_serializing_if = "is_zero")]
     pub pick_hold_coef: f64,
+    /// What the hold head's label counts as a hold (with `pick_hold_coef` >
+    /// 0): `any` object in the gripper (the default), or only the
+    /// `instructed` one, the object the observation's goal flags mark to
+    /// pick. Why `instructed`: at weight 1 the `any` label, the same for
+    /// every letter, took the shared layers over and the letter choice fell
+    /// to chance; a label that is 1 only for the instructed letter asks the
+    /// same layers for the letter choice as well as the grasp point. It reads
+    /// the short-horizon goal flags: in the long-horizon task they are all 0
+    /// (the instruction names no single object), every label would be 0, and
+    /// `any` is the one to use. Left out of the manifest when `any`.
+    #[serde(skip_serializing_if = "HoldLabel::is_any")]
+    pub pick_hold_label: HoldLabel,
     /// Adam β₁ (PyTorch: 0.9).
     pub adam_beta1: f64,
     /// Adam β₂ (PyTorch: 0.999).
@@ -181,6 +211,7 @@ impl Default for SacConfig {
             shared_encoder: false,
             rotation_augment: false,
             pick_hold_coef: 0.0,
+            pick_hold_label: HoldLabel::Any,
             adam_beta1: 0.9,
             adam_beta2: 0.999,
             adam_eps: 1e-8,
@@ -299,6 +330,13 @@ impl SacConfig {
                 "pick_hold_coef must be 0 (off) or positive, got {}",
                 self.pick_hold_coef
             ));
+        }
+        if self.pick_hold_coef == 0.0 && !self.pick_hold_label.is_any() {
+            return Err(
+                "pick_hold_label chooses the hold head's label, and there is no hold head \
+                 with pick_hold_coef = 0: set pick_hold_coef above 0 or drop pick_hold_label"
+                    .into(),
+            );
         }
         if self.pick_hold_coef > 0.0 && !matches!(self.policy, PolicyKind::Attention { .. }) {
             return Err(

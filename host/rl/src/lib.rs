@@ -37,6 +37,6 @@ pub mod params;
 pub mod sac;
 pub mod tasks;
 
-pub use config::{PolicyKind, SacConfig};
+pub use config::{HoldLabel, PolicyKind, SacConfig};
 pub use error::RlError;
 pub use sac::{Probe, Sac, TdBreakdown};

@@ -2,6 +2,7 @@
 //! from stored rows to network batches.
 
 use crate::buffer::{ObsLayout, ObsRecord};
+use crate::config::HoldLabel;
 use crate::error::RlError;
 use crate::kernels::geometry::{CROP, CROP_LEN, IN_C, crop_to_phase_u8};
 use crate::network::{EXTRAS, ObsBatch};
@@ -132,24 +133,35 @@ pub fn batch_from_rows(
 
 /// The hold labels of `rows` stored transitions (attention layout over
 /// `objects` slots): for a row whose observation has nothing in the gripper,
-/// 1 when its next observation has something in it and 0 when not; `None`
-/// for a row that already holds an object. The in-hand flag is the third
-/// per-object value of [`record_from_agent`]'s layout.
+/// 1 when its next observation has something in it that `label` counts
+/// (any object, or only the one the goal flags mark to pick) and 0 when
+/// not; `None` for a row that already holds an object. The in-hand flag is
+/// the third per-object value of [`record_from_agent`]'s layout, the
+/// pick-goal flag the fourth.
 pub fn hold_labels(
     obs_floats: &[f32],
     next_floats: &[f32],
     rows: usize,
     objects: usize,
+    label: HoldLabel,
 ) -> Vec<Option<f32>> {
     let per = objects * (EXTRAS + 1);
-    let holds = |row: &[f32]| (0..objects).any(|i| row[i * EXTRAS + 2] > 0.5);
+    let in_hand = |row: &[f32], i: usize| row[i * EXTRAS + 2] > 0.5;
+    let holds = |row: &[f32]| (0..objects).any(|i| in_hand(row, i));
+    let counts = |obs: &[f32], next: &[f32]| match label {
+        HoldLabel::Any => holds(next),
+        HoldLabel::Instructed => {
+            (0..objects).any(|i| in_hand(next, i) && obs[i * EXTRAS + 3] > 0.5)
+        }
+    };
     (0..rows)
         .map(|r| {
             let span = r * per..(r + 1) * per;
-            if holds(&obs_floats[span.clone()]) {
+            let obs = &obs_floats[span.clone()];
+            if holds(obs) {
                 None
             } else {
-                Some(f32::from(u8::from(holds(&next_floats[span]))))
+                Some(f32::from(u8::from(counts(obs, &next_floats[span]))))
             }
         })
         .collect()
@@ -159,11 +171,13 @@ pub fn hold_labels(
 mod tests {
     use super::*;
 
-    /// One stored row over two objects with the given in-hand flags.
+    /// One stored row over two objects with the given in-hand flags; the
+    /// second object is the one to pick.
     fn row(in_hand: [f32; 2]) -> Vec<f32> {
         let mut v = Vec::new();
-        for h in in_hand {
-            v.extend_from_slice(&[0.1, 0.2, h, 0.0, 1.0, 0.5]);
+        for (i, h) in in_hand.into_iter().enumerate() {
+            let pick = if i == 1 { 1.0 } else { 0.0 };
+            v.extend_from_slice(&[0.1, 0.2, h, pick, 0.0, 0.5]);
         }
         v.extend_from_slice(&[1.0, 1.0]);
         v
@@ -171,19 +185,25 @@ mod tests {
 
     #[test]
     fn hold_labels_read_the_in_hand_flags() {
-        // Rows: a pick that held the second object, a missed pick, a place
-        // (something held before: no label), a place that put it down.
-        let obs: Vec<f32> = [[0.0, 0.0], [0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]
+        // Rows: a pick that held the second object (the instructed one), a
+        // missed pick, a place (something held before: no label), a place
+        // that put it down, a pick that held the first object (not the
+        // instructed one).
+        let obs: Vec<f32> = [[0.0, 0.0], [0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.0, 0.0]]
             .into_iter()
             .flat_map(row)
             .collect();
-        let next: Vec<f32> = [[0.0, 1.0], [0.0, 0.0], [1.0, 0.0], [0.0, 0.0]]
+        let next: Vec<f32> = [[0.0, 1.0], [0.0, 0.0], [1.0, 0.0], [0.0, 0.0], [1.0, 0.0]]
             .into_iter()
             .flat_map(row)
             .collect();
         assert_eq!(
-            hold_labels(&obs, &next, 4, 2),
-            vec![Some(1.0), Some(0.0), None, None]
+            hold_labels(&obs, &next, 5, 2, HoldLabel::Any),
+            vec![Some(1.0), Some(0.0), None, None, Some(1.0)]
+        );
+        assert_eq!(
+            hold_labels(&obs, &next, 5, 2, HoldLabel::Instructed),
+            vec![Some(1.0), Some(0.0), None, None, Some(0.0)]
         );
     }
 }

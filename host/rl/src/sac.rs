@@ -843,7 +843,13 @@ impl Sac {
         if self.cfg.pick_hold_coef > 0.0
             && let Some(objects) = objects
         {
-            let labels = obs::hold_labels(&obs_floats, &next_floats, n, objects);
+            let labels = obs::hold_labels(
+                &obs_floats,
+                &next_floats,
+                n,
+                objects,
+                self.cfg.pick_hold_label,
+            );
             let rows = labels.iter().flatten().count();
             let coef = self.cfg.pick_hold_coef as f32;
             let (mut loss, mut correct, mut held) = (0.0f64, 0usize, 0usize);

@@ -10,7 +10,7 @@ use explorllm_rl::buffer::{ObsLayout, ObsRecord, ReplayBuffer};
 use explorllm_rl::obs::{attention_layout, record_from_agent};
 use explorllm_rl::sac::squash;
 use explorllm_rl::tasks::{self, PointReach, VecEnv};
-use explorllm_rl::{PolicyKind, Sac, SacConfig, checkpoint};
+use explorllm_rl::{HoldLabel, PolicyKind, Sac, SacConfig, checkpoint};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -524,8 +524,29 @@ fn pick_hold_head_learns_which_actions_hold() -> Result<()> {
         ..attention_cfg()
     };
     assert!(bad.validate().unwrap_err().contains("pick_hold_coef"));
+    let label_alone = SacConfig {
+        pick_hold_label: HoldLabel::Instructed,
+        ..attention_cfg()
+    };
+    let e = label_alone.validate().unwrap_err();
+    assert!(
+        e.contains("pick_hold_label") && e.contains("pick_hold_coef"),
+        "{e}"
+    );
     let toml = toml::to_string(&SacConfig::default())?;
-    assert!(!toml.contains("pick_hold_coef"), "{toml}");
+    assert!(
+        !toml.contains("pick_hold_coef") && !toml.contains("pick_hold_label"),
+        "{toml}"
+    );
+    let instructed = SacConfig {
+        pick_hold_coef: 0.1,
+        pick_hold_label: HoldLabel::Instructed,
+        ..attention_cfg()
+    };
+    instructed.validate().map_err(anyhow::Error::msg)?;
+    let back: SacConfig = toml::from_str(&toml::to_string(&instructed)?)?;
+    assert_eq!(back, instructed);
+    assert!(toml::to_string(&instructed)?.contains("pick_hold_label = \"instructed\""));
     Ok(())
 }
 
