@@ -161,8 +161,11 @@ pub struct SacConfig {
     /// worse, not better. The head ranks residuals no better than Q, and its
     /// loss, 7–90 times the critic's, takes over the shared layers with a
     /// label that is the same for every letter, so the letter choice falls
-    /// to chance. Not the paper's method. Attention network only. Left out
-    /// of the manifest when 0.
+    /// to chance. At 0.1 (same document, "The hold head at 0.1", seed 0)
+    /// the letter choice survives, and with [`HoldLabel::Instructed`] the
+    /// mode reaches 0.82 / 0.70 against 0.70 / 0.64 without the head (one
+    /// seed). Not the paper's method. Attention network only. Left out of
+    /// the manifest when 0.
     #[serde(skip_serializing_if = "is_zero")]
     pub pick_hold_coef: f64,
     /// What the hold head's label counts as a hold (with `pick_hold_coef` >
