@@ -218,21 +218,8 @@ pub fn grasp_fit(
                 Point { x: rx, y: ry },
             )
             .map_err(|e| Error::Usage(format!("a labelled pick does not encode: {e}")))?;
-            // Terminal, so Q never reads the next observation; a hold head
-            // (`pick_hold_coef`) reads its in-hand flag as the label.
-            let mut next = perceived.agent.clone();
-            if hold {
-                next.in_hand[obj] = 1.0;
-            }
-            sac.observe(&Transition {
-                observation: perceived.agent.clone(),
-                action,
-                reward: f32::from(u8::from(hold)),
-                next_observation: next,
-                terminated: true,
-                truncated: false,
-            })
-            .map_err(|e| Error::plugin("sac.observe", e))?;
+            sac.observe(&labelled_pick(&perceived.agent, obj, action, hold))
+                .map_err(|e| Error::plugin("sac.observe", e))?;
         }
         progress(FitProgress::Collect(k + 1, req.scenes));
     }
@@ -472,9 +459,56 @@ fn plot_curve(path: &std::path::Path, curve: &[FitPoint], network: &str) -> Resu
     )
 }
 
+/// The stored transition of one labelled pick of object `obj`: reward 1
+/// when the suction holds and 0 when not, terminal, so Q's target is the
+/// label and Q never reads the next observation. A hold head
+/// (`pick_hold_coef`) does: there the held object is marked in hand, so its
+/// label is the same as the reward's.
+fn labelled_pick(
+    observation: &explorllm_api::AgentObservation,
+    obj: usize,
+    action: Vec<f32>,
+    hold: bool,
+) -> Transition {
+    let mut next = observation.clone();
+    if hold {
+        next.in_hand[obj] = 1.0;
+    }
+    Transition {
+        observation: observation.clone(),
+        action,
+        reward: f32::from(u8::from(hold)),
+        next_observation: next,
+        terminated: true,
+        truncated: false,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_labelled_pick_marks_the_held_object_in_hand() {
+        let observation = explorllm_api::AgentObservation {
+            num_objects: 3,
+            in_hand: vec![0.0; 3],
+            goal: vec![0.0, 0.0, 1.0, 0.0, 0.0, 1.0],
+            ..Default::default()
+        };
+        let held = labelled_pick(&observation, 1, vec![0.5; 9], true);
+        assert_eq!(held.next_observation.in_hand, vec![0.0, 1.0, 0.0]);
+        assert_eq!(
+            (held.reward, held.terminated, held.truncated),
+            (1.0, true, false)
+        );
+        assert_eq!(held.observation.in_hand, vec![0.0; 3]);
+        assert_eq!(held.action, vec![0.5; 9]);
+        let missed = labelled_pick(&observation, 1, vec![0.5; 9], false);
+        assert_eq!(missed.next_observation.in_hand, vec![0.0; 3]);
+        assert_eq!(missed.reward, 0.0);
+        assert!(missed.terminated);
+    }
 
     #[test]
     fn the_nearest_grid_point_covers_the_range() {
