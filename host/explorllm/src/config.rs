@@ -590,6 +590,26 @@ impl ExperimentConfig {
                 format!("= {e} is outside 1..=1000"),
             ));
         }
+        // The instructed hold label reads the observation's goal-pick flags,
+        // which the long-horizon task leaves at 0 (the instruction names a
+        // sequence, not one letter): every label would be 0 and the hold head
+        // would learn that no pick holds.
+        if task.task == TaskName::Lh
+            && self.algorithm.plugin == PluginSpec::Builtin("sac".into())
+            && self
+                .algorithm
+                .settings
+                .get("pick_hold_label")
+                .and_then(|v| v.as_str())
+                == Some("instructed")
+        {
+            return Err(bad(
+                "algorithm.settings.pick_hold_label",
+                "= \"instructed\" with task.task = \"lh\": the long-horizon goal flags \
+                 are all 0, so every label would be 0; use \"any\" or leave the key out"
+                    .into(),
+            ));
+        }
         let e = &self.eval;
         if e.episodes == 0 || e.episodes > 100_000 {
             return Err(bad("eval.episodes", "must be in 1..=100000".into()));

@@ -173,3 +173,22 @@ fn ao_fraction_is_a_probability_and_needs_init_no() {
             .contains("ao_fraction")
     );
 }
+
+#[test]
+fn the_instructed_hold_label_is_refused_on_the_long_horizon_task() {
+    let dir = explorllm_runtime::plugins_build::repo_root().join("examples");
+    let with = |file: &str, label: &str| {
+        std::fs::read_to_string(dir.join(file)).unwrap().replace(
+            "[algorithm.settings]",
+            &format!("[algorithm.settings]\npick_hold_coef = 0.1\npick_hold_label = \"{label}\""),
+        )
+    };
+    let (path, msg) = error_of(&with("lh-paper.toml", "instructed"));
+    assert_one_line(&msg, &path, "algorithm.settings.pick_hold_label");
+    assert!(msg.contains("\"any\""), "no way out in: {msg}");
+    // The any-object label on LH, and the instructed label on SH, are fine.
+    for (file, label) in [("lh-paper.toml", "any"), ("sh-paper.toml", "instructed")] {
+        let c = ExperimentConfig::parse(&with(file, label), Path::new("ok.toml"));
+        assert!(c.is_ok(), "{file} with {label}: {:?}", c.err());
+    }
+}

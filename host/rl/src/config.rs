@@ -177,7 +177,9 @@ pub struct SacConfig {
     /// same layers for the letter choice as well as the grasp point. It reads
     /// the short-horizon goal flags: in the long-horizon task they are all 0
     /// (the instruction names no single object), every label would be 0, and
-    /// `any` is the one to use. Left out of the manifest when `any`.
+    /// `any` is the one to use; an experiment config with `task = "lh"` and
+    /// `instructed` is refused when it loads. Left out of the manifest when
+    /// `any`.
     #[serde(skip_serializing_if = "HoldLabel::is_any")]
     pub pick_hold_label: HoldLabel,
     /// Adam β₁ (PyTorch: 0.9).
