@@ -161,10 +161,10 @@ pub struct SacConfig {
     /// worse, not better. The head ranks residuals no better than Q, and its
     /// loss, 7–90 times the critic's, takes over the shared layers with a
     /// label that is the same for every letter, so the letter choice falls
-    /// to chance. At 0.1 (same document, "The hold head at 0.1", seed 0)
+    /// to chance. At 0.1 (same document, "The hold head at 0.1", seeds 0–2)
     /// the letter choice survives, and with [`HoldLabel::Instructed`] the
-    /// mode reaches 0.82 / 0.70 against 0.70 / 0.64 without the head (one
-    /// seed). Not the paper's method. Attention network only. Left out of
+    /// mode reaches 0.81 ± 0.09 / 0.63 ± 0.11 against 0.66 ± 0.03 /
+    /// 0.59 ± 0.05 without the head. Not the paper's method. Attention network only. Left out of
     /// the manifest when 0.
     #[serde(skip_serializing_if = "is_zero")]
     pub pick_hold_coef: f64,
