@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use explorllm_api::{InitMode, Split, TaskConfig, TaskKind};
+use explorllm_rl::HoldLabel;
 use serde::{Deserialize, Serialize};
 
 use crate::plugins::PluginSpec;
@@ -600,8 +601,8 @@ impl ExperimentConfig {
                 .algorithm
                 .settings
                 .get("pick_hold_label")
-                .and_then(|v| v.as_str())
-                == Some("instructed")
+                .and_then(|v| v.clone().try_into::<HoldLabel>().ok())
+                == Some(HoldLabel::Instructed)
         {
             return Err(bad(
                 "algorithm.settings.pick_hold_label",
