@@ -152,7 +152,11 @@ pub struct TaskSection {
     /// `init` (which must then be `"no"`). The draw is a function of the run
     /// seed and the episode index, so a resumed run draws the same starts.
     /// Not the paper's protocol (it trains on NO); for agents that are also
-    /// evaluated on AO. Periodic evaluations stay on `init`.
+    /// evaluated on AO. Periodic evaluations stay on `init`. Measured at 0.5
+    /// (one seed each, `docs/results/lh-paper` and `docs/results/sh-research`):
+    /// on LH the sampled AO success rose (0.34 to 0.68) and the mode did
+    /// not; on SH with the instructed hold head both fell on AO (mode 0.70
+    /// to 0.48).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ao_fraction: Option<f64>,
     /// Colour split during training (paper: seen).

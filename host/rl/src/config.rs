@@ -164,7 +164,8 @@ pub struct SacConfig {
     /// to chance. At 0.1 (same document, "The hold head at 0.1", seeds 0–2)
     /// the letter choice survives, and with [`HoldLabel::Instructed`] the
     /// mode reaches 0.81 ± 0.09 / 0.63 ± 0.11 against 0.66 ± 0.03 /
-    /// 0.59 ± 0.05 without the head; at 0.3 (one seed) 0.52 / 0.34. Not the
+    /// 0.59 ± 0.05 without the head; at 0.3 and 0.03 (one seed each)
+    /// 0.52 / 0.34 and 0.60 / 0.64. Not the
     /// paper's method. Attention network only. Left out of the manifest
     /// when 0.
     #[serde(skip_serializing_if = "is_zero")]
