@@ -165,9 +165,8 @@ pub struct SacConfig {
     /// the letter choice survives, and with [`HoldLabel::Instructed`] the
     /// mode reaches 0.81 ± 0.09 / 0.63 ± 0.11 against 0.66 ± 0.03 /
     /// 0.59 ± 0.05 without the head; at 0.3 and 0.03 (one seed each)
-    /// 0.52 / 0.34 and 0.60 / 0.64. Not the
-    /// paper's method. Attention network only. Left out of the manifest
-    /// when 0.
+    /// 0.52 / 0.34 and 0.60 / 0.64. Not the paper's method. Attention
+    /// network only. Left out of the manifest when 0.
     #[serde(skip_serializing_if = "is_zero")]
     pub pick_hold_coef: f64,
     /// What the hold head's label counts as a hold (with `pick_hold_coef` >
