@@ -63,6 +63,13 @@ pub struct EvalArgs {
     /// paper's protocol: the critic asked only where the actor puts mass.
     #[arg(long, value_name = "N")]
     pub critic_samples: Option<u32>,
+    /// Simulator settings for this evaluation only, a TOML table as text,
+    /// set over the run config's [sim.settings] key by key; keys in
+    /// host/sim/src/config.rs. E.g. camera noise: `--sim-settings
+    /// $'depth_noise_m = 0.001\ncolour_noise = 2.0'`. Recorded in the JSON
+    /// line as `sim_settings`. Not the paper's protocol.
+    #[arg(long, value_name = "TOML", default_value = "")]
+    pub sim_settings: String,
     /// Print the JSON line (always printed last; this flag drops the table).
     /// With several checkpoints, one line each.
     #[arg(long)]
@@ -124,6 +131,8 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
         stochastic: args.stochastic,
         critic_grid: args.critic_grid,
         critic_samples: args.critic_samples,
+        sim_settings: toml::from_str(&args.sim_settings)
+            .context("parsing --sim-settings as a TOML table (e.g. 'depth_noise_m = 0.001')")?,
     };
     let registry = Registry::with_builtins();
     let mut trace = match &args.trace {

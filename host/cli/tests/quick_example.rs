@@ -351,6 +351,34 @@ fn quick_example_generates_trains_and_evaluates() {
     ]));
     assert_eq!(cap["mode"], "cap");
     assert!(cap["success_rate"].as_f64().unwrap() > 0.0, "{cap}");
+    assert!(cap.get("sim_settings").is_none(), "{cap}");
+    // Simulator settings for one evaluation reach the simulator: the same
+    // CaP episodes with a success radius of 0.1 mm succeed in none, and the
+    // JSON line says what was set. An unknown key is refused by name.
+    let strict = last_json(&explorllm(&[
+        "eval",
+        config_s,
+        "--mode",
+        "cap",
+        "--episodes",
+        "3",
+        "--sim-settings",
+        "sh_success_radius_m = 0.0001",
+        "--json",
+    ]));
+    assert_eq!(strict["success_rate"], 0.0, "{strict}");
+    assert_eq!(strict["sim_settings"]["sh_success_radius_m"], 0.0001);
+    let e = explorllm_refused(&[
+        "eval",
+        config_s,
+        "--mode",
+        "cap",
+        "--episodes",
+        "1",
+        "--sim-settings",
+        "camera_noise = 1.0",
+    ]);
+    assert!(e.contains("camera_noise"), "{e}");
 
     // The finished run, continued to 300 steps with its own config.
     let own = run.join("config.toml");

@@ -164,6 +164,10 @@ pub struct EvalReport {
     /// (`--critic-samples N`; not the paper's protocol).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub critic_samples: Option<u32>,
+    /// The `[sim.settings]` keys this evaluation set over the run's own
+    /// (`eval --sim-settings`); left out of the JSON line when empty.
+    #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
+    pub sim_settings: toml::Table,
     /// How the picks went: first attempts against retries after a miss
     /// (from the steps of every episode, see [`GraspStats`]).
     #[serde(default)]
@@ -359,8 +363,18 @@ impl EvalReport {
             self.high_level_error_rate,
             self.mean_return
         );
+        let sim = if self.sim_settings.is_empty() {
+            String::new()
+        } else {
+            let kv: Vec<String> = self
+                .sim_settings
+                .iter()
+                .map(|(k, v)| format!("{k} = {v}"))
+                .collect();
+            format!("Simulator settings over the run's: {}.\n", kv.join(", "))
+        };
         format!(
-            "{table}\nPicks: {} first attempts, {:.2} held; {} retries after a missed pick, \
+            "{table}\n{sim}Picks: {} first attempts, {:.2} held; {} retries after a missed pick, \
              {:.2} held, {:.2} at the missed pixel.\n",
             g.first_attempts,
             g.first_attempt_hold_rate(),
@@ -618,6 +632,7 @@ pub fn evaluate(
         stochastic: spec.stochastic && method != Method::Cap,
         critic_grid: None,
         critic_samples: None,
+        sim_settings: toml::Table::new(),
         grasps: GraspStats::from_trace(&trace),
         wall_s: t0.elapsed().as_secs_f64(),
         trace,
@@ -664,6 +679,11 @@ pub struct EvalRequest {
     /// actor's residual and its mode (built-in SAC only; see
     /// [`crate::critic_select`]). Not with `critic_grid`.
     pub critic_samples: Option<u32>,
+    /// Simulator settings for this evaluation only, set over the run
+    /// config's `[sim.settings]` key by key (e.g. camera noise:
+    /// `depth_noise_m`, `colour_noise`); the simulator refuses a key it does
+    /// not know. Empty: the run's own simulator. Training is not affected.
+    pub sim_settings: toml::Table,
 }
 
 /// Where `eval` reads its agent and config from.
@@ -683,7 +703,7 @@ pub fn eval_request(
     use crate::checkpoint;
     use crate::config::ExperimentConfig;
     use crate::train::{LoopState, build_env, build_learner, method_name};
-    let (config, config_path, loaded) = match source {
+    let (mut config, config_path, loaded) = match source {
         EvalSource::Checkpoint(p) => {
             let dir = checkpoint::resolve(p)?;
             let c: checkpoint::Loaded<LoopState> = checkpoint::load(&dir)?;
@@ -693,6 +713,7 @@ pub fn eval_request(
         }
         EvalSource::Config(p) => (ExperimentConfig::load(p)?, p.to_path_buf(), None),
     };
+    override_sim_settings(&mut config, &req.sim_settings);
     let detector = match req.detector {
         DetectorChoice::Gt => config.detector.clone(),
         DetectorChoice::Pixel => config.eval.detector.clone().ok_or_else(|| {
@@ -824,7 +845,16 @@ pub fn eval_request(
     }
     rep.critic_grid = req.critic_grid;
     rep.critic_samples = req.critic_samples;
+    rep.sim_settings = req.sim_settings.clone();
     Ok(rep)
+}
+
+/// Sets each of `overrides` over the config's `[sim.settings]`, replacing a
+/// key the run set and adding one it left at the simulator's default.
+fn override_sim_settings(config: &mut crate::config::ExperimentConfig, overrides: &toml::Table) {
+    for (k, v) in overrides {
+        config.sim.settings.insert(k.clone(), v.clone());
+    }
 }
 
 #[cfg(test)]

@@ -104,6 +104,7 @@ fn trains_evaluates_and_beats_plain_rl() -> anyhow::Result<()> {
         stochastic: false,
         critic_grid: None,
         critic_samples: None,
+        sim_settings: toml::Table::new(),
     };
     let rep = eval_request(EvalSource::Checkpoint(&t.path().join("eps02")), &reg, &req)?;
     assert_eq!(
@@ -754,6 +755,7 @@ fn the_evaluation_trace_is_every_step_and_agrees_with_the_report() -> anyhow::Re
             stochastic,
             critic_grid: None,
             critic_samples: None,
+            sim_settings: toml::Table::new(),
         };
         let rep = eval_request(EvalSource::Checkpoint(&run), &reg, &req)?;
         let tr = &rep.trace;
