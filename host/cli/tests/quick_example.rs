@@ -340,32 +340,27 @@ fn quick_example_generates_trains_and_evaluates() {
     ]);
     assert!(e.contains("cannot be used with"), "{e}");
 
-    let cap = last_json(&explorllm(&[
-        "eval",
-        config_s,
-        "--mode",
-        "cap",
-        "--episodes",
-        "3",
-        "--json",
-    ]));
+    let cap_eval = |extra: &[&str]| {
+        let mut a = vec![
+            "eval",
+            config_s,
+            "--mode",
+            "cap",
+            "--episodes",
+            "3",
+            "--json",
+        ];
+        a.extend_from_slice(extra);
+        last_json(&explorllm(&a))
+    };
+    let cap = cap_eval(&[]);
     assert_eq!(cap["mode"], "cap");
     assert!(cap["success_rate"].as_f64().unwrap() > 0.0, "{cap}");
     assert!(cap.get("sim_settings").is_none(), "{cap}");
     // Simulator settings for one evaluation reach the simulator: the same
     // CaP episodes with a success radius of 0.1 mm succeed in none, and the
     // JSON line says what was set. An unknown key is refused by name.
-    let strict = last_json(&explorllm(&[
-        "eval",
-        config_s,
-        "--mode",
-        "cap",
-        "--episodes",
-        "3",
-        "--sim-settings",
-        "sh_success_radius_m = 0.0001",
-        "--json",
-    ]));
+    let strict = cap_eval(&["--sim-settings", "sh_success_radius_m = 0.0001"]);
     assert_eq!(strict["success_rate"], 0.0, "{strict}");
     assert_eq!(strict["sim_settings"]["sh_success_radius_m"], 0.0001);
     let e = explorllm_refused(&[
