@@ -161,12 +161,13 @@ pub struct SacConfig {
     /// worse, not better. The head ranks residuals no better than Q, and its
     /// loss, 7–90 times the critic's, takes over the shared layers with a
     /// label that is the same for every letter, so the letter choice falls
-    /// to chance. At 0.1 (same document, "The hold head at 0.1", seeds 0–2)
-    /// the letter choice survives, and with [`HoldLabel::Instructed`] the
-    /// mode reaches 0.81 ± 0.09 / 0.63 ± 0.11 against 0.66 ± 0.03 /
-    /// 0.59 ± 0.05 without the head; at 0.3 and 0.03 (one seed each)
-    /// 0.52 / 0.34 and 0.60 / 0.64. Not the paper's method. Attention
-    /// network only. Left out of the manifest when 0.
+    /// to chance. At 0.1 (same document, "The hold head at 0.1") the letter
+    /// choice survives, and with [`HoldLabel::Instructed`] the mode rose
+    /// above the config without the head over three seeds and came back
+    /// level with it within the spread when a fourth seed was added (the
+    /// figures are there, per seed); at 0.3 and 0.03 (one seed each) it is
+    /// below the same seed at 0.1. Not the paper's method. Attention network
+    /// only. Left out of the manifest when 0.
     #[serde(skip_serializing_if = "is_zero")]
     pub pick_hold_coef: f64,
     /// What the hold head's label counts as a hold (with `pick_hold_coef` >
