@@ -374,6 +374,7 @@ fn quick_example_generates_trains_and_evaluates() {
         "camera_noise = 1.0",
     ]);
     assert!(e.contains("camera_noise"), "{e}");
+    assert!(e.contains("--sim-settings (setting camera_noise"), "{e}");
 
     // The finished run, continued to 300 steps with its own config.
     let own = run.join("config.toml");

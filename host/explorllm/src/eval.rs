@@ -728,7 +728,8 @@ pub fn eval_request(
         &config_path,
         registry,
         &crate::preflight::eval_slots(req.method, req.detector),
-    )?;
+    )
+    .map_err(|e| name_sim_override(e, &req.sim_settings))?;
     let task = explorllm_api::TaskConfig {
         task: req.task.kind(),
         init: req.init.mode(),
@@ -854,6 +855,27 @@ pub fn eval_request(
 fn override_sim_settings(config: &mut crate::config::ExperimentConfig, overrides: &toml::Table) {
     for (k, v) in overrides {
         config.sim.settings.insert(k.clone(), v.clone());
+    }
+}
+
+/// A refusal of the simulator's settings when the evaluation set some over
+/// them: the error then names `--sim-settings` and its keys rather than the
+/// run's config file, which the user did not edit. Other errors pass through.
+fn name_sim_override(e: crate::config::ConfigError, overrides: &toml::Table) -> Error {
+    use crate::config::ConfigError;
+    match e {
+        ConfigError::Plugin { path, key, error }
+            if key == "[sim].settings" && !overrides.is_empty() =>
+        {
+            let keys: Vec<&str> = overrides.keys().map(String::as_str).collect();
+            Error::Usage(format!(
+                "--sim-settings (setting {} over `[sim].settings` of {}): {error}; \
+                 fix or drop the key in --sim-settings",
+                keys.join(", "),
+                path.display()
+            ))
+        }
+        e => e.into(),
     }
 }
 
