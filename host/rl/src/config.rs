@@ -164,10 +164,10 @@ pub struct SacConfig {
     /// to chance. At 0.1 (same document, "The hold head at 0.1") the letter
     /// choice survives, and with [`HoldLabel::Instructed`] the mode rose
     /// above the config without the head over three seeds and came back
-    /// level with it within the spread when a fourth and a fifth seed were
-    /// added (the figures are there, per seed); at 0.3 and 0.03 (one seed each) it is
-    /// below the same seed at 0.1. Not the paper's method. Attention network
-    /// only. Left out of the manifest when 0.
+    /// level with it within the spread over six (the figures are there, per
+    /// seed); at 0.3 (one seed) it is below the same seed at 0.1, at 0.03
+    /// (two seeds) level with 0.1 and with no head. Not the paper's method.
+    /// Attention network only. Left out of the manifest when 0.
     #[serde(skip_serializing_if = "is_zero")]
     pub pick_hold_coef: f64,
     /// What the hold head's label counts as a hold (with `pick_hold_coef` >
