@@ -865,7 +865,8 @@ fn name_sim_override(e: crate::config::ConfigError, overrides: &toml::Table) -> 
     use crate::config::ConfigError;
     match e {
         ConfigError::Plugin { path, key, error }
-            if key == "[sim].settings" && !overrides.is_empty() =>
+            if !overrides.is_empty()
+                && key == format!("{}.settings", crate::preflight::Slot::Sim.section()) =>
         {
             let keys: Vec<&str> = overrides.keys().map(String::as_str).collect();
             Error::Usage(format!(
