@@ -9,7 +9,9 @@ For each trace file (plain or .gz) it prints, as Markdown:
   simulator classes that as high-level: the object under the cup is not a
   letter), a pick of a bowl's slot, and a place in a bowl of the wrong colour;
 - first attempts: the first pick of an episode and the first pick after each
-  successful place, and how often they attach;
+  successful place, and how often they attach, also split by the letter's
+  place in the episode (the first letter moved, the second, ...: later grasps
+  see moved letters and filled bowls, which the first scene does not show);
 - repeats: of the picks that follow a missed pick, how many act at exactly the
   same pixel (a deterministic actor and detector see the same observation);
 - per letter, the first attempts' attach rate and the median distance of the
@@ -72,9 +74,10 @@ def summary(path):
     for c, n in causes.most_common():
         print(f"| {n} | {c} |")
     first = collections.defaultdict(lambda: [0, 0, [], []])
+    by_order = collections.defaultdict(lambda: [0, 0])
     after_miss = [0, 0]
     for ep in eps:
-        fresh, prev = True, None
+        fresh, prev, placed = True, None, 0
         for r in ep:
             if r["primitive"] == "pick":
                 if fresh and is_letter(r["label"]):
@@ -82,12 +85,16 @@ def summary(path):
                     d[0] += 1
                     d[1] += r["attached"]
                     (d[2] if r["attached"] else d[3]).append(math.hypot(*r["residual_px"]))
+                    o = by_order[placed + 1]
+                    o[0] += 1
+                    o[1] += r["attached"]
                 fresh = False
                 if prev is not None and prev["primitive"] == "pick" and not prev["attached"]:
                     after_miss[0] += 1
                     after_miss[1] += prev["position_px"] == r["position_px"]
             elif r["error"] == "none":
                 fresh = True
+                placed += 1
             prev = r
     n = sum(d[0] for d in first.values())
     ok = sum(d[1] for d in first.values())
@@ -98,6 +105,9 @@ def summary(path):
     print("|---|---|---|---|---|")
     for letter, d in sorted(first.items()):
         print(f"| {letter} | {d[0]} | {d[1] / d[0]:.2f} | {median(d[2]):.1f} px | {median(d[3]):.1f} px |")
+    print("\n| letter's place in the episode | first attempts | attached |\n|---|---|---|")
+    for k, (m, a) in sorted(by_order.items()):
+        print(f"| {k} | {m} | {a / m:.2f} |")
     print()
 
 
