@@ -21,7 +21,8 @@ use crate::eval_cmd::{parse_detector, parse_init, parse_task};
 #[derive(clap::Args, Debug)]
 #[command(after_help = "Examples:\n  \
     explorllm qmap runs/sh-paper --episodes 12\n  \
-    explorllm qmap runs/lh-paper/checkpoints/step-000000055007 --task lh --episodes 50 --out qmap-55k")]
+    explorllm qmap runs/lh-paper/checkpoints/step-000000055007 --task lh --episodes 50 --out qmap-55k\n  \
+    explorllm qmap runs/lh-paper --task lh --episodes 50 --after-places 1 --out qmap-second-letter")]
 pub struct QmapArgs {
     /// A run folder or checkpoint folder of a built-in SAC agent.
     pub checkpoint: PathBuf,
@@ -43,6 +44,11 @@ pub struct QmapArgs {
     /// Grid points per residual axis, odd (29 = one per pixel of ±14 px).
     #[arg(long, default_value_t = 29)]
     pub grid: u32,
+    /// Probe the scene after the deterministic actor's N-th good place in
+    /// each episode instead of the first scene (LH: 1 and 2 show the second
+    /// and third letter's grasp). Episodes that end first are skipped.
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    pub after_places: u32,
     /// Output folder (default: CHECKPOINT/qmap).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -57,6 +63,7 @@ pub fn run(args: QmapArgs) -> anyhow::Result<ExitCode> {
         detector: args.detector,
         seed: args.seed,
         grid: args.grid,
+        after_places: args.after_places,
         out: args.out.unwrap_or_else(|| args.checkpoint.join("qmap")),
     };
     let rep = qmap(&args.checkpoint, &Registry::with_builtins(), &req)?;

@@ -277,6 +277,38 @@ fn quick_example_generates_trains_and_evaluates() {
         .sum();
     assert_eq!(in_letters, q["right_picks"].as_u64().unwrap());
 
+    // The scenes after a good place, on the long task: every step the actor
+    // takes is replayed on the grasp oracle's twin (a divergence is an
+    // error), and episodes that never place are counted as skipped.
+    let later = tmp.path().join("qmap-later");
+    let q = last_json(&explorllm(&[
+        "qmap",
+        run_s,
+        "--task",
+        "lh",
+        "--episodes",
+        "3",
+        "--grid",
+        "5",
+        "--after-places",
+        "1",
+        "--out",
+        later.to_str().unwrap(),
+    ]));
+    assert_eq!(q["after_places"], 1);
+    assert_eq!(
+        q["scenes"].as_u64().unwrap() + q["skipped"].as_u64().unwrap(),
+        3,
+        "{q}"
+    );
+    let lines = std::fs::read_to_string(later.join("qmap.jsonl")).unwrap();
+    assert_eq!(lines.lines().count() as u64, q["scenes"].as_u64().unwrap());
+    for l in lines.lines() {
+        let scene: serde_json::Value = serde_json::from_str(l).unwrap();
+        // At least a pick and a place come before the probed scene.
+        assert!(scene["step"].as_u64().unwrap() >= 2, "{scene}");
+    }
+
     // The residual chosen by the critic over the same grid, marked as such.
     let by_critic = last_json(&explorllm(&[
         "eval",

@@ -2,7 +2,10 @@
 //! residual, drawn over the object's crop.
 //!
 //! For the first step of each evaluation episode (the same scenes as
-//! `explorllm eval` with the same seed) it takes the actor's deterministic
+//! `explorllm eval` with the same seed), or with `after_places = N` for the
+//! scene after the deterministic actor's N-th good place in it (the later
+//! grasps of the long task, among moved letters and filled bowls), it takes
+//! the actor's deterministic
 //! action, keeps its primitive and object, and sweeps the two residual
 //! components over a grid covering the whole residual range. At every grid
 //! point it records the critic's `min(Q₁, Q₂)` and whether the suction cup
@@ -50,6 +53,10 @@ pub struct QmapRequest {
     pub seed: u64,
     /// Grid points per residual axis (odd, so the centre is on the grid).
     pub grid: u32,
+    /// Probe the scene after this many good places of the deterministic
+    /// actor in the episode (0: the first scene). Episodes that end or run
+    /// out of steps before it are skipped.
+    pub after_places: u32,
     /// Folder for the PNGs and `qmap.jsonl`.
     pub out: PathBuf,
 }
@@ -59,10 +66,13 @@ pub struct QmapRequest {
 pub struct QmapScene {
     /// Evaluation episode index.
     pub episode: u32,
+    /// Episode step of the probed scene (0 with `after_places = 0`).
+    pub step: u32,
     /// Name of the object the actor picks (its deterministic choice).
     pub object: String,
     /// True when the actor's choice is a pick of the instruction's letter
-    /// (SH), or of any letter (LH, whose first pick may be any).
+    /// (SH), or of any letter not yet in its bowl (LH, whose next pick may
+    /// be any of those).
     pub right_pick: bool,
     /// The actor's deterministic residual, pixels (x, y).
     pub mode_px: [f32; 2],
@@ -119,8 +129,13 @@ pub struct QmapReport {
     pub checkpoint: String,
     /// Its training step.
     pub train_step: u64,
+    /// Good places of the actor before each probed scene.
+    pub after_places: u32,
     /// Scenes probed.
     pub scenes: u32,
+    /// Episodes skipped: they ended, or ran out of steps, before
+    /// `after_places` good places.
+    pub skipped: u32,
     /// Scenes whose first action is a pick of the instruction's letter.
     pub right_picks: u32,
     /// Per letter, over the right picks.
@@ -268,6 +283,35 @@ impl GraspOracle {
                 )
             }
         }
+    }
+
+    /// Replays one step of the episode on the twin. The twin must reach
+    /// the same outcome as the episode's simulator (`seen`); a different
+    /// one means the replay diverged and its answers would be wrong.
+    pub(crate) fn step(
+        &mut self,
+        action: &explorllm_api::SimAction,
+        seen: &explorllm_api::StepResult,
+        step: u32,
+    ) -> Result<()> {
+        let Some(t) = self.twin.as_mut() else {
+            return Ok(());
+        };
+        let r = t
+            .step_episode(action)
+            .map_err(|e| Error::Usage(format!("the simulator for {}: {e}", self.what)))?;
+        if r.info.attached != seen.info.attached
+            || r.info.error != seen.info.error
+            || r.observation.holding != seen.observation.holding
+        {
+            return Err(Error::Usage(format!(
+                "{}: the replay of the scene diverged from the episode at step {step} \
+                 (attached {} / {}, error {:?} / {:?}); the simulator is not deterministic \
+                 across instances, so probe the first scene only (after-places 0)",
+                self.what, r.info.attached, seen.info.attached, r.info.error, seen.info.error
+            )));
+        }
+        Ok(())
     }
 
     /// `simulator` (exact) or `crop-estimate`.
@@ -475,10 +519,15 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
     let g = req.grid as usize;
     let step = 2.0 / (g - 1) as f32;
     let mut scenes = Vec::new();
+    let mut skipped = 0u32;
     for k in 0..req.episodes {
         let scene_seed = derive_seed(req.seed, "eval-episode", u64::from(k));
         env.reset(scene_seed)?;
         oracle.reset(scene_seed, &task)?;
+        let Some(at_step) = play_places(&mut sac, &mut env, &mut oracle, req.after_places)? else {
+            skipped += 1;
+            continue;
+        };
         let perceived = env.perceived().clone();
         let goal = env.goal();
         let probe0 = sac
@@ -545,16 +594,32 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
         let label = perceived.objects[obj]
             .label
             .replace(|c: char| !c.is_ascii_alphanumeric(), "-");
-        // SH names the letter to pick; LH's first pick may be any letter.
+        // SH names the letter to pick; LH's next pick may be any letter
+        // not yet in its bowl.
+        let placed = env.placed_letters();
         let right_pick = decoded.primitive == Primitive::Pick
             && match goal.pick {
                 Some(p) => p as usize == obj,
-                None => perceived.objects[obj].kind == ObjectKind::Letter,
+                None => {
+                    perceived.objects[obj].kind == ObjectKind::Letter
+                        && !placed.get(obj).copied().unwrap_or(false)
+                }
             };
         let span = (q_best - q_worst).max(1e-6);
-        let png = req.out.join(format!("episode{k}-{label}.png"));
+        let (png, at) = if req.after_places == 0 {
+            (
+                req.out.join(format!("episode{k}-{label}.png")),
+                String::new(),
+            )
+        } else {
+            (
+                req.out
+                    .join(format!("episode{k}-step{at_step}-{label}.png")),
+                format!(" step {at_step}"),
+            )
+        };
         let caption = format!(
-            "episode {k}: {} {}; mode ({:+.1}, {:+.1}) px {}; best Q ({:+.1}, {:+.1}) px {}; σ ({:.1}, {:.1}) px",
+            "episode {k}{at}: {} {}; mode ({:+.1}, {:+.1}) px {}; best Q ({:+.1}, {:+.1}) px {}; σ ({:.1}, {:.1}) px",
             if decoded.primitive == Primitive::Pick {
                 "pick"
             } else {
@@ -598,6 +663,7 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
         )?;
         scenes.push(QmapScene {
             episode: k,
+            step: at_step,
             object: name,
             right_pick,
             mode_px,
@@ -623,12 +689,47 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
     Ok(QmapReport {
         checkpoint: dir.display().to_string(),
         train_step: c.loop_state.step,
-        scenes: req.episodes,
+        after_places: req.after_places,
+        scenes: scenes.len() as u32,
+        skipped,
         right_picks: scenes.iter().filter(|s| s.right_pick).count() as u32,
         per_letter: per_letter(&scenes),
         grasp_source: oracle.source().into(),
         out: req.out.display().to_string(),
     })
+}
+
+/// Plays the deterministic actor from the episode's first scene until
+/// `places` good places (a place whose step has no error), replaying every
+/// step on the oracle's twin. Returns the episode step reached, or `None`
+/// when the episode ends or runs out of steps first.
+fn play_places(
+    sac: &mut explorllm_rl::Sac,
+    env: &mut crate::env::Env,
+    oracle: &mut GraspOracle,
+    places: u32,
+) -> Result<Option<u32>> {
+    let (mut done, mut step) = (0u32, 0u32);
+    let max = env.task().max_steps;
+    while done < places {
+        if step >= max {
+            return Ok(None);
+        }
+        let a = explorllm_api::Algorithm::act(sac, &env.perceived().agent, true)
+            .map_err(|e| Error::plugin("sac.act (qmap)", e))?;
+        let s = env.step(&a)?;
+        oracle.step(&s.decoded.sim, &s.result, step)?;
+        step += 1;
+        if s.decoded.primitive == Primitive::Place
+            && s.result.info.error == explorllm_api::StepError::None
+        {
+            done += 1;
+        }
+        if done < places && (s.result.terminated || s.result.truncated) {
+            return Ok(None);
+        }
+    }
+    Ok(Some(step))
 }
 
 /// Aggregates the right picks per letter.
@@ -712,6 +813,7 @@ mod tests {
     fn per_letter_counts_only_right_picks() {
         let scene = |object: &str, right: bool, mode: bool| QmapScene {
             episode: 0,
+            step: 0,
             object: object.into(),
             right_pick: right,
             mode_px: [3.0, 4.0],
