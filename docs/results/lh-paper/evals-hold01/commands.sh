@@ -25,3 +25,17 @@ for split in "--colors unseen" "--letters unseen"; do for st in "" "--stochastic
   $B eval $R --task lh --init no $split $st --episodes 50 --detector pixel --json --save lh-evals/splits.jsonl > /dev/null
 done; done
 date -u +%FT%TZ > post-lh.done
+
+# Added after the run (a build of 5140619, whose qmap has --after-places):
+# the scenes after the mode's first and second good place, and the critic
+# choosing the residual (over a grid, or among the actor's own samples).
+B2=$CARGO_TARGET_DIR/debug/explorllm
+for n in 1 2; do
+  $B2 qmap $R --task lh --episodes 50 --after-places $n --out qmap-$R-after$n | tail -1 > qmap-$R-after$n.summary.json
+done
+for i in no ao; do for sel in "--critic-grid 29" "--critic-samples 32"; do
+  $B eval $R --task lh --init $i --episodes 50 --detector pixel $sel --json --save lh-evals/select.jsonl > /dev/null
+done; done
+for s in 1 2; do
+  $B eval $R --task lh --init no --episodes 50 --detector pixel --critic-samples 32 --seed $s --json --save lh-evals/select.jsonl > /dev/null
+done
