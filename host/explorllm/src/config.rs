@@ -159,6 +159,25 @@ pub struct TaskSection {
     /// to 0.48).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ao_fraction: Option<f64>,
+    /// `opening_fraction`: long-horizon training only. When set, each
+    /// training episode begins with this probability with an opening: the
+    /// exploration policy (`[policy]`) acts alone until it has made a
+    /// number of good places drawn uniformly from `1..=opening_places`,
+    /// then Algorithm 1 goes on from that scene as usual. Nothing of the
+    /// opening reaches the learner and its steps are not training steps
+    /// (metrics.csv counts them as `train/opening_*`), but they use the
+    /// episode's step cap (`max_steps`), of which an opening leaves at
+    /// least 2. So the agent starts more often among moved letters and
+    /// filled bowls, where `explorllm qmap --after-places` found the LH
+    /// actor's residual unlearned (docs/results/lh-paper). The draw is a
+    /// function of the run seed and the episode index. Not the paper's
+    /// protocol. Untested at scale so far.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub opening_fraction: Option<f64>,
+    /// `opening_places`: the most good places an opening makes (default 2,
+    /// one short of the tabletop's three letters).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub opening_places: Option<u32>,
     /// Colour split during training (paper: seen).
     #[serde(default = "default_split")]
     pub colors: SplitName,
@@ -194,6 +213,22 @@ impl TaskSection {
             letters: self.letters.split(),
             max_steps: self.max_steps,
         }
+    }
+
+    /// The good places the opening of training episode `episode` of the run
+    /// seeded `seed` is to make: 0 (no opening) unless `opening_fraction`
+    /// is set, then with that probability one drawn uniformly from
+    /// `1..=opening_places`.
+    pub fn train_opening(&self, seed: u64, episode: u64) -> u32 {
+        let Some(p) = self.opening_fraction else {
+            return 0;
+        };
+        let u = crate::rng::derive_seed(seed, "train-opening", episode) >> 11;
+        if (u as f64) * (1.0 / (1u64 << 53) as f64) >= p {
+            return 0;
+        }
+        let max = u64::from(self.opening_places.unwrap_or(2).max(1));
+        1 + (crate::rng::derive_seed(seed, "train-opening-places", episode) % max) as u32
     }
 
     /// The initialisation of training episode `episode` of the run seeded
@@ -584,6 +619,46 @@ impl ExperimentConfig {
                          not drawn AO start NO, so set init = \"no\" or remove ao_fraction",
                         task.init.as_str()
                     ),
+                ));
+            }
+        }
+        if let Some(p) = task.opening_fraction {
+            if !(0.0..=1.0).contains(&p) {
+                return Err(bad(
+                    "task.opening_fraction",
+                    format!("= {p} is outside [0, 1]"),
+                ));
+            }
+            if task.task != TaskName::Lh {
+                return Err(bad(
+                    "task.opening_fraction",
+                    "is for the long-horizon task (task = \"lh\"): a short-horizon \
+                     episode ends with its one good place, so it has no later scene to open to"
+                        .into(),
+                ));
+            }
+            if task.max_steps <= crate::opening::STEPS_LEFT {
+                return Err(bad(
+                    "task.opening_fraction",
+                    format!(
+                        "needs task.max_steps above {}: an opening leaves that many steps \
+                         of the episode to the agent",
+                        crate::opening::STEPS_LEFT
+                    ),
+                ));
+            }
+        }
+        if let Some(n) = task.opening_places {
+            if task.opening_fraction.is_none() {
+                return Err(bad(
+                    "task.opening_places",
+                    "is set without task.opening_fraction; set both or neither".into(),
+                ));
+            }
+            if !(1..=8).contains(&n) {
+                return Err(bad(
+                    "task.opening_places",
+                    format!("= {n} is outside 1..=8"),
                 ));
             }
         }

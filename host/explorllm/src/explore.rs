@@ -78,6 +78,10 @@ pub struct ExploreCounts {
     pub policy_faults: u64,
     /// Affordance-map repairs.
     pub repairs: RepairCounts,
+    /// Openings of training episodes (`[task] opening_fraction`). Absent in
+    /// checkpoints written before openings existed.
+    #[serde(default)]
+    pub openings: crate::opening::OpeningCounts,
 }
 
 /// A uniformly random 9-D action in [-1, 1].

@@ -31,6 +31,7 @@ pub mod extend;
 pub mod frames;
 pub mod grasp_fit;
 pub mod logs;
+pub mod opening;
 pub mod perception;
 pub mod planner;
 pub mod plot;

@@ -484,7 +484,7 @@ pub fn train(
         learning_starts: config.train.learning_starts,
     };
     let mut env = build_env(config, registry, config.task.train_task(), &config.detector)?;
-    let mut policy = if config.train.epsilon > 0.0 {
+    let mut policy = if config.train.epsilon > 0.0 || config.task.opening_fraction.is_some() {
         Some(registry.policy(&config.policy.plugin, &config.policy.settings_text(&[]))?)
     } else {
         None
@@ -525,6 +525,24 @@ pub fn train(
             env.set_task(task);
         }
         env.reset(ep_seed)?;
+        let opening = config.task.train_opening(config.train.seed, state.episode);
+        if opening > 0 {
+            let p = policy
+                .as_deref_mut()
+                .expect("a policy exists when opening_fraction is set");
+            let seed = derive_seed(config.train.seed, "train-opening-actions", state.episode);
+            let o = crate::opening::play_opening(
+                &mut env,
+                p,
+                opening,
+                seed,
+                &mut state.counts.openings,
+            )?;
+            if o.ended {
+                // Nothing is left for the agent: the episode starts afresh.
+                env.reset(ep_seed)?;
+            }
+        }
         let (mut ret, mut len, mut explored, mut lle, mut hle, mut success) =
             (0.0f64, 0u32, 0u32, 0u32, 0u32, false);
         loop {
@@ -640,11 +658,20 @@ pub fn train(
                         state.counts.repairs.repaired() as f64,
                     ),
                     ("train/updates".into(), state.updates as f64),
-                    (
-                        "time/steps_per_s".into(),
-                        (state.step - session_start_step) as f64 / elapsed,
-                    ),
                 ];
+                if config.task.opening_fraction.is_some() {
+                    let o = state.counts.openings;
+                    rows.extend([
+                        ("train/opening_episodes".into(), o.episodes as f64),
+                        ("train/opening_steps".into(), o.steps as f64),
+                        ("train/opening_places".into(), o.places as f64),
+                        ("train/opening_short".into(), o.short as f64),
+                    ]);
+                }
+                rows.push((
+                    "time/steps_per_s".into(),
+                    (state.step - session_start_step) as f64 / elapsed,
+                ));
                 for (k, (sum, n)) in std::mem::take(&mut state.metric_sums) {
                     rows.push((format!("learner/{k}"), sum / n.max(1) as f64));
                 }

@@ -175,6 +175,43 @@ fn ao_fraction_is_a_probability_and_needs_init_no() {
 }
 
 #[test]
+fn openings_are_a_probability_on_the_long_horizon_task_only() {
+    let lh = |lines: &str| {
+        toy_text()
+            .replace("task = \"sh\"", "task = \"lh\"")
+            .replace("[task]", &format!("[task]\n{lines}"))
+    };
+    let (path, msg) = error_of(&lh("opening_fraction = 1.5"));
+    assert_one_line(&msg, &path, "task.opening_fraction");
+    assert!(msg.contains("outside [0, 1]"), "{msg}");
+    let (path, msg) = error_of(&toy_text().replace("[task]", "[task]\nopening_fraction = 0.5"));
+    assert_one_line(&msg, &path, "task.opening_fraction");
+    assert!(msg.contains("task = \"lh\""), "no way out in: {msg}");
+    let (path, msg) = error_of(&lh("opening_places = 2"));
+    assert_one_line(&msg, &path, "task.opening_places");
+    assert!(msg.contains("opening_fraction"), "{msg}");
+    let (path, msg) = error_of(&lh("opening_fraction = 0.5\nopening_places = 0"));
+    assert_one_line(&msg, &path, "task.opening_places");
+    let (path, msg) =
+        error_of(&lh("opening_fraction = 0.5").replace("max_steps = 10", "max_steps = 2"));
+    assert_one_line(&msg, &path, "task.opening_fraction");
+    assert!(msg.contains("max_steps"), "{msg}");
+    // Valid keys survive the resolved config's round trip; unset, they are not written.
+    let c = ExperimentConfig::parse(
+        &lh("opening_fraction = 0.25\nopening_places = 1"),
+        Path::new("ok.toml"),
+    )
+    .unwrap();
+    let again = ExperimentConfig::parse(&c.to_toml(), Path::new("again.toml")).unwrap();
+    assert_eq!(again.task.opening_fraction, Some(0.25));
+    assert_eq!(again.task.opening_places, Some(1));
+    assert!(c.to_toml().contains("opening_fraction"));
+    let plain = ExperimentConfig::parse(&lh(""), Path::new("t.toml")).unwrap();
+    assert!(!plain.to_toml().contains("opening"));
+    assert_eq!(plain.task.train_opening(0, 0), 0);
+}
+
+#[test]
 fn the_instructed_hold_label_is_refused_on_the_long_horizon_task() {
     let dir = explorllm_runtime::plugins_build::repo_root().join("examples");
     let with = |file: &str, label: &str| {

@@ -1,7 +1,7 @@
 //! End to end on the toy plugins: training with Algorithm 1, evaluation,
 //! exact resume after an interruption, and config refusals.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use explorllm::eval::{DetectorChoice, EvalRequest, EvalSource, Method, eval_request};
 use explorllm::train::{Quiet, TrainOptions, train};
@@ -722,6 +722,123 @@ fn ao_fraction_draws_each_training_start_and_the_extremes_are_no_and_ao() -> any
     );
     assert!((0..100).all(|k| c.task.train_init(5, k) == c.task.train_init(5, k)));
     assert!((0..100).any(|k| c.task.train_init(5, k) != c.task.train_init(6, k)));
+    Ok(())
+}
+
+/// The last value of metric `name` in a run's metrics.csv.
+fn last_metric(run: &Path, name: &str) -> Option<f64> {
+    std::fs::read_to_string(run.join("metrics.csv"))
+        .unwrap()
+        .lines()
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f.len() == 3 && f[1] == name).then(|| f[2].parse().unwrap())
+        })
+        .next_back()
+}
+
+#[test]
+fn openings_start_long_horizon_episodes_later_and_reach_no_learner() -> anyhow::Result<()> {
+    let t = tempfile::tempdir()?;
+    let reg = Registry::with_builtins();
+    let run = |name: &str, task_lines: &str| -> anyhow::Result<PathBuf> {
+        let text = config_text(0.2, 600, 5)
+            .replace("task = \"sh\"", &format!("task = \"lh\"\n{task_lines}"));
+        let c = ExperimentConfig::parse(&text, Path::new("<test>"))?;
+        let dir = t.path().join(name);
+        train(&c, &reg, &dir, &TrainOptions::default(), &mut Quiet)?;
+        Ok(dir)
+    };
+    let plain = run("plain", "")?;
+    // A fraction of 0 draws no opening: the run is the plain one, episode for episode.
+    let none = run("none", "opening_fraction = 0.0")?;
+    assert_eq!(episode_rows(&none), episode_rows(&plain));
+    assert_eq!(last_metric(&plain, "train/opening_episodes"), None);
+    assert_eq!(last_metric(&none, "train/opening_episodes"), Some(0.0));
+
+    let all = run("all", "opening_fraction = 1.0\nopening_places = 2")?;
+    let rows = episode_rows(&all);
+    assert_ne!(rows, episode_rows(&plain));
+    // Training steps are the agent's alone: the budget and the episode
+    // lengths add up to it, opening steps aside.
+    let lengths: u64 = rows
+        .iter()
+        .map(|r| r.split(',').nth(3).unwrap().parse::<u64>().unwrap())
+        .sum();
+    assert_eq!(lengths, 600);
+    let episodes = last_metric(&all, "train/opening_episodes").unwrap();
+    let steps = last_metric(&all, "train/opening_steps").unwrap();
+    let places = last_metric(&all, "train/opening_places").unwrap();
+    let short = last_metric(&all, "train/opening_short").unwrap();
+    // Every episode opened (the last log row may precede the last episodes).
+    assert!(
+        episodes >= rows.len() as f64 - 20.0 && episodes > 0.0,
+        "{episodes} of {}",
+        rows.len()
+    );
+    // Each opening places at most 2, needs a pick and a place per letter,
+    // and leaves at least 2 of the 10 steps.
+    assert!(
+        places <= 2.0 * episodes && steps >= 2.0 * places,
+        "{places} places in {steps} steps"
+    );
+    assert!(
+        steps <= 8.0 * episodes,
+        "{steps} steps in {episodes} openings"
+    );
+    assert!(places > 0.0, "the toy rule policy places letters");
+    // Openings that stop short of their draw are counted, not hidden.
+    assert!(short <= episodes);
+    // With openings the agent's episodes are shorter: they start with letters home.
+    assert!(lengths as f64 / rows.len() as f64 <= 10.0);
+    assert!(
+        rows.len() >= episode_rows(&plain).len(),
+        "{} against {}",
+        rows.len(),
+        episode_rows(&plain).len()
+    );
+
+    // The draw: a function of the seed and the episode, at the rate asked,
+    // with 1 and 2 places equally often.
+    let c = ExperimentConfig::parse(
+        &config_text(0.2, 500, 5).replace("task = \"sh\"", "task = \"lh\"\nopening_fraction = 0.3"),
+        Path::new("<test>"),
+    )?;
+    let n = 20_000u64;
+    let draws: Vec<u32> = (0..n).map(|k| c.task.train_opening(5, k)).collect();
+    let opened = draws.iter().filter(|&&d| d > 0).count() as f64;
+    // Binomial(20 000, 0.3): σ = 64.8; 5σ bounds.
+    assert!(
+        (opened - 6000.0).abs() < 5.0 * 64.8,
+        "{opened} openings of {n}"
+    );
+    let ones = draws.iter().filter(|&&d| d == 1).count() as f64;
+    // Of about 6 000 openings half place one letter: σ ≈ 39; 5σ bounds.
+    assert!(
+        (ones - opened / 2.0).abs() < 5.0 * 39.0,
+        "{ones} of {opened}"
+    );
+    assert!(draws.iter().all(|&d| d <= 2));
+    assert!((0..100).any(|k| c.task.train_opening(5, k) != c.task.train_opening(6, k)));
+
+    // Killed and resumed, a run with openings is the run never interrupted:
+    // an opening's draws come from the seed and the episode, not from state.
+    let text =
+        config_text(0.2, 1000, 3).replace("task = \"sh\"", "task = \"lh\"\nopening_fraction = 0.5");
+    let cfg = ExperimentConfig::parse(&text, Path::new("<test>"))?;
+    let (a, b) = straight_and_killed(&cfg, &t.path().join("resume"), 610)?;
+    let resumed = train(
+        &cfg,
+        &reg,
+        &b,
+        &TrainOptions {
+            resume: true,
+            ..TrainOptions::default()
+        },
+        &mut Quiet,
+    )?;
+    assert_eq!(resumed.steps, 1000);
+    assert_same_run(&a, &b);
     Ok(())
 }
 
