@@ -186,6 +186,15 @@ fn trains_evaluates_and_beats_plain_rl() -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Resumes the run in `dir` with its config `cfg` (`--resume`).
+fn resume(cfg: &ExperimentConfig, dir: &Path) -> explorllm::Result<explorllm::train::TrainSummary> {
+    let opts = TrainOptions {
+        resume: true,
+        ..TrainOptions::default()
+    };
+    train(cfg, &Registry::with_builtins(), dir, &opts, &mut Quiet)
+}
+
 /// Trains `cfg` uninterrupted into `dir/straight`, and into `dir/killed`
 /// stopped abruptly at `stop` steps (as a kill would).
 fn straight_and_killed(
@@ -245,31 +254,13 @@ fn resume_after_interruption_continues_the_same_run() -> anyhow::Result<()> {
             .is_err_and(|e| e.to_string().contains("another config")),
         "{refused:?}"
     );
-    let resumed = train(
-        &cfg,
-        &reg,
-        &b,
-        &TrainOptions {
-            resume: true,
-            ..TrainOptions::default()
-        },
-        &mut Quiet,
-    )?;
+    let resumed = resume(&cfg, &b)?;
     assert_eq!(resumed.steps, 1500);
     // The same files as the run never interrupted; metrics.csv has every
     // logged step exactly once.
     assert_same_run(&a, &b);
     // A finished run resumed again is skipped.
-    let again = train(
-        &cfg,
-        &reg,
-        &b,
-        &TrainOptions {
-            resume: true,
-            ..TrainOptions::default()
-        },
-        &mut Quiet,
-    )?;
+    let again = resume(&cfg, &b)?;
     assert_eq!(again.steps, 1500);
     Ok(())
 }
@@ -827,16 +818,7 @@ fn openings_start_long_horizon_episodes_later_and_reach_no_learner() -> anyhow::
         config_text(0.2, 1000, 3).replace("task = \"sh\"", "task = \"lh\"\nopening_fraction = 0.5");
     let cfg = ExperimentConfig::parse(&text, Path::new("<test>"))?;
     let (a, b) = straight_and_killed(&cfg, &t.path().join("resume"), 610)?;
-    let resumed = train(
-        &cfg,
-        &reg,
-        &b,
-        &TrainOptions {
-            resume: true,
-            ..TrainOptions::default()
-        },
-        &mut Quiet,
-    )?;
+    let resumed = resume(&cfg, &b)?;
     assert_eq!(resumed.steps, 1000);
     assert_same_run(&a, &b);
     Ok(())
