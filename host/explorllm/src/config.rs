@@ -171,7 +171,9 @@ pub struct TaskSection {
     /// filled bowls, where `explorllm qmap --after-places` found the LH
     /// actor's residual unlearned (docs/results/lh-paper). The draw is a
     /// function of the run seed and the episode index. Not the paper's
-    /// protocol. Untested at scale so far.
+    /// protocol. Measured at 0.5 (LH, seed 0, docs/results/lh-paper): the
+    /// later grasps were learned (0.92 and 0.77 held), the first fell
+    /// (0.48), and the mode rose from 0.30 to 0.34 on NO and fell on AO.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub opening_fraction: Option<f64>,
     /// `opening_places`: the most good places an opening makes (default 2,
