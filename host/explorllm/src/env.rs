@@ -25,6 +25,22 @@ pub struct EnvStep {
     pub result: StepResult,
 }
 
+impl EnvStep {
+    /// Whether the step succeeded as its primitive counts success: a pick
+    /// that attached, a place without an error (a letter into its bowl).
+    pub fn succeeded(&self) -> bool {
+        match self.decoded.primitive {
+            Primitive::Pick => self.result.info.attached,
+            Primitive::Place => self.result.info.error == StepError::None,
+        }
+    }
+
+    /// Whether the step was a good place.
+    pub fn good_place(&self) -> bool {
+        self.decoded.primitive == Primitive::Place && self.succeeded()
+    }
+}
+
 /// Simulator, detector and perception bound together.
 pub struct Env {
     sim: Box<dyn SimBackend>,
@@ -170,19 +186,16 @@ impl Env {
             .sim
             .step(&decoded.sim)
             .map_err(|e| Error::plugin(format!("sim.step at episode step {}", self.obs.step), e))?;
-        let succeeded = match decoded.primitive {
-            Primitive::Pick => result.info.attached,
-            Primitive::Place => result.info.error == StepError::None,
-        };
+        let s = EnvStep { decoded, result };
         self.last_action = Some(LastAction {
-            primitive: decoded.primitive,
-            object: decoded.object,
-            succeeded,
+            primitive: s.decoded.primitive,
+            object: s.decoded.object,
+            succeeded: s.succeeded(),
         });
-        self.obs = result.observation.clone();
+        self.obs = s.result.observation.clone();
         self.perceived = self.perceive(self.goal)?;
         self.apply_goal();
-        Ok(EnvStep { decoded, result })
+        Ok(s)
     }
 
     /// Inner Monologue's success check, from the detector's view only: the

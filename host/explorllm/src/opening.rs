@@ -10,7 +10,7 @@
 //! steps. Not the paper's protocol, which starts every episode from the
 //! reset scene.
 
-use explorllm_api::{ExplorationPolicy, Primitive, StepError};
+use explorllm_api::ExplorationPolicy;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -88,7 +88,7 @@ pub fn play_opening(
         let s = env.step(&action)?;
         o.steps += 1;
         counts.steps += 1;
-        if s.decoded.primitive == Primitive::Place && s.result.info.error == StepError::None {
+        if s.good_place() {
             o.places += 1;
             counts.places += 1;
         }

@@ -720,9 +720,7 @@ fn play_places(
         let s = env.step(&a)?;
         oracle.step(&s.decoded.sim, &s.result, step)?;
         step += 1;
-        if s.decoded.primitive == Primitive::Place
-            && s.result.info.error == explorllm_api::StepError::None
-        {
+        if s.good_place() {
             done += 1;
         }
         if done < places && (s.result.terminated || s.result.truncated) {
