@@ -4,7 +4,8 @@
 //! A run folder holds `config.toml` (the resolved config), `episodes.csv`
 //! (one row per finished episode: its last step, index from 1, return,
 //! length, success, exploration steps, low- and high-level error steps and
-//! its start, `no` or `ao`), `metrics.csv` (`step,name,value` every
+//! its start, `no` or `ao`, and the letters its opening placed, 0 without
+//! one; see `[task] opening_fraction`), `metrics.csv` (`step,name,value` every
 //! `train.log_every` steps), `eval.csv` (periodic evaluations), `tb/`
 //! (TensorBoard event files), `checkpoints/` and, once finished,
 //! `final.json` (the final evaluations) and `done.json`.
@@ -443,6 +444,7 @@ pub fn train(
             "low_level_errors",
             "high_level_errors",
             "init",
+            "opening_places",
         ],
         keep.or(Some(0)),
     )?;
@@ -526,6 +528,8 @@ pub fn train(
         }
         env.reset(ep_seed)?;
         let opening = config.task.train_opening(config.train.seed, state.episode);
+        // Letters the opening left in their bowls when the agent takes over.
+        let mut opened = 0u32;
         if opening > 0 {
             let p = policy
                 .as_deref_mut()
@@ -541,6 +545,8 @@ pub fn train(
             if o.ended {
                 // Nothing is left for the agent: the episode starts afresh.
                 env.reset(ep_seed)?;
+            } else {
+                opened = o.places;
             }
         }
         let (mut ret, mut len, mut explored, mut lle, mut hle, mut success) =
@@ -717,6 +723,7 @@ pub fn train(
             lle.to_string(),
             hle.to_string(),
             init.as_str().to_string(),
+            opened.to_string(),
         ])?;
         tb.scalars(
             state.step,

@@ -693,9 +693,10 @@ fn ao_fraction_draws_each_training_start_and_the_extremes_are_no_and_ao() -> any
         let f: Vec<&str> = row.split(',').collect();
         let k: u64 = f[1].parse()?;
         let want = c.task.train_init(c.train.seed, k - 1).as_str();
-        assert_eq!(f.last().copied(), Some(want), "{row}");
+        assert_eq!(f[8], want, "{row}");
     }
-    assert!(no.iter().all(|r| r.ends_with(",no")) && ao.iter().all(|r| r.ends_with(",ao")));
+    let start = |r: &String| r.split(',').nth(8).unwrap().to_string();
+    assert!(no.iter().all(|r| start(r) == "no") && ao.iter().all(|r| start(r) == "ao"));
 
     // The draw: a function of the seed and the episode, at the rate asked.
     let c = ExperimentConfig::parse(
@@ -778,6 +779,31 @@ fn openings_start_long_horizon_episodes_later_and_reach_no_learner() -> anyhow::
         "{steps} steps in {episodes} openings"
     );
     assert!(places > 0.0, "the toy rule policy places letters");
+    // episodes.csv names each episode's opening: at most its draw, 0 in a
+    // plain run, and the places the agent started after add up to no more
+    // than the openings made.
+    let opened = |r: &String| r.split(',').nth(9).unwrap().parse::<u32>().unwrap();
+    let all_cfg = ExperimentConfig::parse(
+        &std::fs::read_to_string(all.join("config.toml"))?,
+        Path::new("<test>"),
+    )?;
+    for (k, r) in rows.iter().enumerate() {
+        assert!(
+            opened(r) <= all_cfg.task.train_opening(5, k as u64),
+            "episode {}: {r}",
+            k + 1
+        );
+    }
+    let started_after: u32 = rows.iter().map(opened).sum();
+    assert!(started_after > 0);
+    let done: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(all.join("done.json"))?)?;
+    let total_places = done["counts"]["openings"]["places"].as_u64().unwrap();
+    assert!(
+        u64::from(started_after) <= total_places,
+        "{started_after} > {total_places}"
+    );
+    assert!(episode_rows(&plain).iter().all(|r| opened(r) == 0));
     // Openings that stop short of their draw are counted, not hidden.
     assert!(short <= episodes);
     // With openings the agent's episodes are shorter: they start with letters home.
