@@ -804,6 +804,34 @@ fn openings_start_long_horizon_episodes_later_and_reach_no_learner() -> anyhow::
         "{started_after} > {total_places}"
     );
     assert!(episode_rows(&plain).iter().all(|r| opened(r) == 0));
+    // scripts/train-table.py splits each block into plain and opened episodes.
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/train-table.py");
+    let out = std::process::Command::new("python3")
+        .arg(&script)
+        .arg(&all)
+        .args(["--every", "100"])
+        .output()?;
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = String::from_utf8(out.stdout)?;
+    let (mut listed, mut opened_listed) = (0, 0);
+    for line in table.lines().skip(2) {
+        let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
+        let n: usize = cells[1].parse()?;
+        let part = |i: usize| -> usize { cells[i].split(',').next().unwrap().parse().unwrap() };
+        assert_eq!(part(6) + part(7), n, "{line}");
+        listed += n;
+        opened_listed += part(7);
+    }
+    assert_eq!(listed, rows.len(), "{table}");
+    assert_eq!(
+        opened_listed,
+        rows.iter().filter(|r| opened(r) > 0).count(),
+        "{table}"
+    );
     // Openings that stop short of their draw are counted, not hidden.
     assert!(short <= episodes);
     // With openings the agent's episodes are shorter: they start with letters home.
