@@ -17,6 +17,7 @@ usage: scripts/train-table.py RUN_DIR [--every STEPS]
 import argparse
 import csv
 import os
+import signal
 import sys
 
 
@@ -33,6 +34,7 @@ def cell(rows, key, fmt):
 
 
 def main():
+    signal.signal(signal.SIGPIPE, signal.SIG_DFL)  # quiet under `| head`
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("run", help="a run folder of `explorllm train`")
     ap.add_argument("--every", type=int, default=10000, help="steps per row (default 10000)")
