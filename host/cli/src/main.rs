@@ -6,6 +6,7 @@
 
 mod average_cmd;
 mod eval_cmd;
+mod export_cmd;
 mod frames_cmd;
 mod grasp_fit_cmd;
 mod perception_cmd;
@@ -51,6 +52,8 @@ enum Command {
     Eval(eval_cmd::EvalArgs),
     /// Average the networks of several checkpoints of one run into a new checkpoint.
     Average(average_cmd::AverageArgs),
+    /// A small evaluation-only copy of a checkpoint (no replay buffer), to keep an agent beside its figures.
+    Export(export_cmd::ExportArgs),
     /// The critic's Q over the pick residual against the actor's mode (PNG per scene).
     Qmap(qmap_cmd::QmapArgs),
     /// Fit the config's critic to where the suction cup holds (no RL): capacity against signal.
@@ -103,6 +106,7 @@ fn main() -> std::process::ExitCode {
         Command::Eval(args) => eval_cmd::run(args),
         Command::Frames(args) => frames_cmd::run(args),
         Command::Average(args) => average_cmd::run(args),
+        Command::Export(args) => export_cmd::run(args),
         Command::Qmap(args) => qmap_cmd::run(args),
         Command::GraspFit(args) => grasp_fit_cmd::run(args),
         Command::Sweep(args) => sweep_cmd::run(args),

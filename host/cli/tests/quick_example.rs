@@ -240,6 +240,47 @@ fn quick_example_generates_trains_and_evaluates() {
     ]);
     assert!(e.contains("may not be named"), "{e}");
 
+    // An evaluation-only export of the run: much smaller, evaluated to the
+    // same figures, refused as a start for training.
+    let exported = tmp.path().join("agent-240");
+    let exported_s = exported.to_str().unwrap();
+    let x = last_json(&explorllm(&["export", run_s, "--out", exported_s]));
+    assert_eq!(x["step"], 240, "{x}");
+    assert!(
+        x["bytes"].as_u64().unwrap() * 2 < x["source_bytes"].as_u64().unwrap(),
+        "{x}"
+    );
+    let on = |dir: &str| {
+        let mut r = last_json(&explorllm(&[
+            "eval",
+            dir,
+            "--init",
+            "ao",
+            "--episodes",
+            "3",
+            "--detector",
+            "pixel",
+            "--json",
+        ]));
+        r.as_object_mut().unwrap().remove("checkpoint");
+        r.as_object_mut().unwrap().remove("wall_s");
+        r
+    };
+    let (a, b) = (on(run_s), on(exported_s));
+    assert_eq!(a, b, "the exported agent acts as the run's final one");
+    let e = explorllm_refused(&[
+        "train",
+        config_s,
+        "--out",
+        tmp.path().join("forked").to_str().unwrap(),
+        "--fork-from",
+        exported_s,
+        "--quiet",
+    ]);
+    assert!(e.contains("exported checkpoint"), "{e}");
+    let e = explorllm_refused(&["export", run_s, "--out", exported_s]);
+    assert!(e.contains("exists already"), "{e}");
+
     // The critic's Q over the pick residual, drawn for two scenes.
     let qdir = tmp.path().join("qmap");
     let q = last_json(&explorllm(&[

@@ -54,30 +54,7 @@ pub fn average(sources: &[PathBuf], out: &Path) -> Result<AverageReport> {
             "average needs at least two checkpoints (for example RUN/checkpoints/step-… and RUN/checkpoints/final)".into(),
         ));
     }
-    let name = out
-        .file_name()
-        .map(|n| n.to_string_lossy().to_string())
-        .ok_or_else(|| Error::Usage(format!("--out {} has no folder name", out.display())))?;
-    if name.starts_with("step-")
-        || [
-            checkpoint::WARMUP,
-            checkpoint::WARMUP_PENDING,
-            "final",
-            "latest",
-        ]
-        .contains(&name.as_str())
-    {
-        return Err(Error::Usage(format!(
-            "--out may not be named `{name}`: training and `eval RUN` read that name as one of \
-             the run's own checkpoints; name it after what it averages, e.g. avg-40k-45k"
-        )));
-    }
-    if out.exists() {
-        return Err(Error::Usage(format!(
-            "{} exists already; remove it or pass another --out",
-            out.display()
-        )));
-    }
+    let name = checkpoint::new_folder_name(out, "what it averages, e.g. avg-40k-45k")?;
     let mut loaded: Vec<(Loaded<LoopState>, ExperimentConfig)> = Vec::new();
     for s in sources {
         let dir = checkpoint::resolve(s)?;

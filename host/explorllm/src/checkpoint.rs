@@ -165,6 +165,32 @@ pub fn resolve(path: &Path) -> Result<PathBuf> {
     })
 }
 
+/// Checks `out`, the folder a command is to write a new checkpoint to
+/// (`average`, `export`), and returns its name: it must not exist yet and
+/// may not bear a name that training and `eval RUN` read as one of a run's
+/// own checkpoints. `hint` says what to name it after instead.
+pub fn new_folder_name(out: &Path, hint: &str) -> Result<String> {
+    let name = out
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .ok_or_else(|| Error::Usage(format!("--out {} has no folder name", out.display())))?;
+    if name.starts_with("step-")
+        || [WARMUP, WARMUP_PENDING, "final", "latest"].contains(&name.as_str())
+    {
+        return Err(Error::Usage(format!(
+            "--out may not be named `{name}`: training and `eval RUN` read that name as one of \
+             the run's own checkpoints; name it after {hint}"
+        )));
+    }
+    if out.exists() {
+        return Err(Error::Usage(format!(
+            "{} exists already; remove it or pass another --out",
+            out.display()
+        )));
+    }
+    Ok(name)
+}
+
 /// A loaded checkpoint.
 pub struct Loaded<L> {
     /// Its folder.

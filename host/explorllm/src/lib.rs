@@ -27,6 +27,7 @@ pub mod env;
 pub mod error;
 pub mod eval;
 pub mod explore;
+pub mod export;
 pub mod extend;
 pub mod frames;
 pub mod grasp_fit;

@@ -976,6 +976,14 @@ fn load_fork(
             checkpoint::WARMUP
         )));
     }
+    if crate::export::is_export(from) {
+        return Err(refuse(format!(
+            "is an exported checkpoint ({}): it has no replay buffer or optimiser moments, so a run \
+             cannot start from it; pass a run's checkpoints/{} (written with --keep-warmup)",
+            crate::export::EXPORT_FILE,
+            checkpoint::WARMUP
+        )));
+    }
     let c: checkpoint::Loaded<LoopState> = checkpoint::load(from)?;
     if c.loop_state.version != LOOP_STATE_VERSION {
         return Err(refuse(format!(

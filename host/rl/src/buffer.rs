@@ -137,6 +137,12 @@ impl ReplayBuffer {
         self.t_len == 0
     }
 
+    /// Forgets every observation and transition (and frees their memory);
+    /// layout, action size and capacity stay.
+    pub fn clear(&mut self) {
+        *self = ReplayBuffer::new(self.layout, self.action_dim, self.capacity);
+    }
+
     /// The observation layout.
     pub fn layout(&self) -> ObsLayout {
         self.layout

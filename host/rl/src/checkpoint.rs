@@ -543,6 +543,27 @@ fn apply(sac: &mut Sac, manifest: &Manifest, tensors: &[u8]) -> Result<(), RlErr
     Ok(())
 }
 
+/// Removes from `sac` what only continued training needs, keeping what acts
+/// and what judges: the replay buffer is emptied and the Adam moments and
+/// step counts of the actor and the critic are zeroed. Networks, target
+/// network, batch-norm statistics, entropy coefficients, counters and
+/// generators stay, so the actor and the critic give the same outputs as
+/// before. The state [`to_bytes`] writes then is a few megabytes (the
+/// paper's network: about 1.8 MB of weights) where a run's checkpoint with
+/// 100 000 transitions is about 2 GB: small enough to keep an evaluated
+/// agent beside its figures. Training from it would restart with an empty
+/// buffer and a fresh optimiser, not continue the run; callers are to mark
+/// it as an evaluation-only state.
+pub fn strip_training_state(sac: &mut Sac) {
+    sac.buffer.clear();
+    for opt in [&mut sac.actor_opt, &mut sac.critic_opt] {
+        opt.t = 0;
+        for m in opt.m.iter_mut().chain(opt.v.iter_mut()) {
+            m.iter_mut().for_each(|x| *x = 0.0);
+        }
+    }
+}
+
 /// The encoders whose batch-norm statistics a state holds, in the order of
 /// their `bn.actor`, `bn.critic`, `bn.critic_target` arrays.
 fn encoders_mut(sac: &mut Sac) -> [&mut Encoder; 3] {
@@ -701,6 +722,42 @@ mod tests {
         let mut same = learner(2, 2.0);
         average_into(&mut same, &[&sb]).unwrap();
         assert_eq!(values(&same.actor_params), values(&b.actor_params));
+    }
+
+    #[test]
+    fn a_stripped_state_acts_the_same_and_drops_buffer_and_moments() {
+        let c = SacConfig {
+            policy: PolicyKind::Mlp { obs_dim: 3 },
+            action_dim: 2,
+            ..cfg()
+        };
+        let mut s = Sac::new(c, 4).unwrap();
+        for i in 0..12 {
+            let o = [i as f32 * 0.1, 0.5, -0.2];
+            s.observe_vector(&o, &[0.3, -0.1], -1.0, &o, i % 5 == 4)
+                .unwrap();
+        }
+        s.train(2).unwrap();
+        assert!(!s.buffer.is_empty() && s.actor_opt.t > 0);
+        let full = to_bytes(&s).unwrap();
+        let probe = [0.2f32, -0.4, 0.9];
+        let acted = s.act_vector(&probe, true).unwrap();
+        let before = (values(&s.actor_params), values(&s.critic_params));
+        strip_training_state(&mut s);
+        assert!(s.buffer.is_empty());
+        assert_eq!((s.actor_opt.t, s.critic_opt.t), (0, 0));
+        assert!(s.critic_opt.m.iter().flatten().all(|x| *x == 0.0));
+        assert!(s.actor_opt.v.iter().flatten().all(|x| *x == 0.0));
+        let slim = to_bytes(&s).unwrap();
+        assert!(slim.len() < full.len(), "{} vs {}", slim.len(), full.len());
+        // It loads like any state and acts as the learner did.
+        let mut back = from_bytes(&slim).unwrap();
+        assert_eq!(
+            (values(&back.actor_params), values(&back.critic_params)),
+            before
+        );
+        assert_eq!((back.steps, back.updates), (12, 2));
+        assert_eq!(back.act_vector(&probe, true).unwrap(), acted);
     }
 
     #[test]

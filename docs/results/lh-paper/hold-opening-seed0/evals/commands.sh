@@ -33,3 +33,14 @@ for split in "--colors unseen" "--letters unseen"; do for st in "" "--stochastic
   $B eval $CK --task lh --init no $split $st --episodes 50 --detector pixel --json --save lh-evals/splits.jsonl > /dev/null
 done; done
 date -u +%FT%TZ > post-hold-opening.done
+
+# The final agent kept in the repository (evaluation-only export, 4 MB), and
+# the six evaluations repeated from it (identical to mode/sampled/noisy-gt.jsonl
+# but for the checkpoint path and wall time); a debug build of the export commit.
+explorllm export lh-hold-opening-s0 --out hold-opening-seed0/agent
+A=docs/results/lh-paper/hold-opening-seed0/agent
+for i in no ao; do
+  explorllm eval $A --task lh --init $i --episodes 50 --detector pixel --json
+  explorllm eval $A --task lh --init $i --episodes 50 --detector pixel --stochastic --json
+  explorllm eval $A --task lh --init $i --episodes 50 --detector gt --json
+done
