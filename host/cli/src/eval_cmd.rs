@@ -50,6 +50,12 @@ pub struct EvalArgs {
     /// mode, as the paper); separates a mean that misses from an unlearned task.
     #[arg(long)]
     pub stochastic: bool,
+    /// Take the mode, but sample the action of each step that follows a pick
+    /// which did not hold (agent mode). Not the paper's protocol: after a
+    /// missed pick the scene is unchanged and the mode repeats it; this
+    /// measures how much of the mode's failure is that repeat.
+    #[arg(long, conflicts_with_all = ["stochastic", "critic_grid", "critic_samples"])]
+    pub sample_after_miss: bool,
     /// Keep the agent's primitive and object but take the residual with the
     /// highest critic value, min(Q1, Q2), over an N x N grid of the residual
     /// range (and the mode); built-in SAC only, e.g. 29. Not the paper's
@@ -129,6 +135,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
         seed: args.seed,
         max_steps: args.max_steps,
         stochastic: args.stochastic,
+        sample_after_miss: args.sample_after_miss,
         critic_grid: args.critic_grid,
         critic_samples: args.critic_samples,
         sim_settings: toml::from_str(&args.sim_settings)

@@ -323,6 +323,7 @@ fn generate(args: GenerateArgs) -> anyhow::Result<ExitCode> {
         seed: args.eval_seed,
         steps_per_command: 4,
         stochastic: false,
+        sample_after_miss: false,
     };
     let host = PluginHost::new(SandboxLimits::default())?;
     let mut rows = Vec::new();

@@ -57,3 +57,103 @@ fn the_kept_lh_agent_reproduces_its_documented_mode_evaluation() {
         got["success_rate"], want["success_rate"]
     );
 }
+
+/// The steps of one `eval --trace` file, as JSON.
+fn trace_of(args: &[&str], trace: &std::path::Path) -> (serde_json::Value, Vec<serde_json::Value>) {
+    let out = Command::new(env!("CARGO_BIN_EXE_explorllm"))
+        .args(["eval", "docs/results/lh-paper/hold-opening-seed0/agent"])
+        .args(["--task", "lh", "--init", "no", "--episodes", "12", "--json"])
+        .args(args)
+        .arg("--trace")
+        .arg(trace)
+        .current_dir(repo())
+        .output()
+        .expect("the explorllm binary runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let line: serde_json::Value =
+        serde_json::from_str(stdout.lines().last().expect("a JSON line")).unwrap();
+    let steps = std::fs::read_to_string(trace)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    (line, steps)
+}
+
+/// The steps of one episode up to and including its first pick that did not
+/// hold (all of them when none missed), without the fields naming the method.
+fn until_first_miss(steps: &[serde_json::Value], episode: u64) -> Vec<serde_json::Value> {
+    let mut out = Vec::new();
+    for s in steps.iter().filter(|s| s["episode"] == episode) {
+        let mut s = s.clone();
+        s.as_object_mut().unwrap().remove("method");
+        let missed = s["primitive"] == "pick" && s["attached"] == false;
+        out.push(s);
+        if missed {
+            break;
+        }
+    }
+    out
+}
+
+#[test]
+fn sampling_after_a_miss_keeps_the_mode_until_the_first_miss_and_varies_the_retries() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (mode, mode_steps) = trace_of(&["--detector", "pixel"], &tmp.path().join("mode.jsonl"));
+    let (after, after_steps) = trace_of(
+        &["--detector", "pixel", "--sample-after-miss"],
+        &tmp.path().join("after.jsonl"),
+    );
+    assert_eq!(after["sample_after_miss"], true, "{after}");
+    assert!(mode.get("sample_after_miss").is_none(), "{mode}");
+    assert!(
+        after["method"]
+            .as_str()
+            .unwrap()
+            .ends_with("sampled after a missed pick"),
+        "{after}"
+    );
+    // The mode of this agent misses and repeats itself; the measure is only
+    // meaningful where it does.
+    let retries = mode["grasps"]["retries"].as_u64().unwrap();
+    assert!(
+        retries > 0 && mode["grasps"]["retries_same_pixel"] == retries,
+        "{mode}"
+    );
+    for k in 0..12 {
+        assert_eq!(
+            until_first_miss(&mode_steps, k),
+            until_first_miss(&after_steps, k),
+            "episode {k}: the two evaluations differ before the first missed pick"
+        );
+    }
+    // A sampled retry lands elsewhere: none repeats its pixel.
+    let g = &after["grasps"];
+    assert!(g["retries"].as_u64().unwrap() > 0, "{after}");
+    assert_eq!(g["retries_same_pixel"], 0, "{after}");
+    let e = Command::new(env!("CARGO_BIN_EXE_explorllm"))
+        .args([
+            "eval",
+            "docs/results/lh-paper/hold-opening-seed0/agent",
+            "--task",
+            "lh",
+        ])
+        .args([
+            "--mode",
+            "inner-monologue",
+            "--sample-after-miss",
+            "--episodes",
+            "1",
+        ])
+        .current_dir(repo())
+        .output()
+        .unwrap();
+    assert!(!e.status.success());
+    let err = String::from_utf8_lossy(&e.stderr);
+    assert!(err.contains("agent mode alone"), "{err}");
+}

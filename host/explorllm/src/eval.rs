@@ -88,6 +88,11 @@ pub struct EvalSpec {
     /// SB3's `evaluate_policy` default: the mode). Sampling tells a policy
     /// whose mean misses apart from one that has not learned the task.
     pub stochastic: bool,
+    /// Take the mode, but sample the action of a step that follows a pick
+    /// which did not hold (agent mode; not the paper's protocol). After a
+    /// missed pick the scene is unchanged, so the mode repeats the same
+    /// pick; this measures how much of the mode's failure is that repeat.
+    pub sample_after_miss: bool,
 }
 
 /// One evaluation episode.
@@ -155,6 +160,11 @@ pub struct EvalReport {
     /// The learner's actions were sampled, not its mode (`--stochastic`).
     #[serde(default)]
     pub stochastic: bool,
+    /// The mode, but steps right after a missed pick were sampled
+    /// (`--sample-after-miss`; not the paper's protocol); left out of the
+    /// JSON line when false.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub sample_after_miss: bool,
     /// The residual came from the critic over this `N × N` grid, not from
     /// the actor (`--critic-grid N`; not the paper's protocol).
     #[serde(default)]
@@ -478,12 +488,16 @@ pub fn evaluate(
                 let l = learner
                     .as_deref_mut()
                     .ok_or_else(|| need("a learner checkpoint"))?;
+                let mut missed = false;
                 while o.steps < max {
+                    let sample = spec.stochastic || (spec.sample_after_miss && missed);
                     let a = l
-                        .act(&env.perceived().agent, !spec.stochastic)
+                        .act(&env.perceived().agent, !sample)
                         .map_err(|e| Error::plugin("learner.act (evaluation)", e))?;
                     let s = env.step(&a)?;
-                    trace.push(StepTrace::new(k, o.steps, None, env, &s));
+                    let t = StepTrace::new(k, o.steps, None, env, &s);
+                    missed = t.primitive == Primitive::Pick && !t.attached;
+                    trace.push(t);
                     if record(&mut o, &s.result) {
                         break;
                     }
@@ -630,6 +644,7 @@ pub fn evaluate(
         train_seed: None,
         per_letter,
         stochastic: spec.stochastic && method != Method::Cap,
+        sample_after_miss: spec.sample_after_miss && method == Method::Agent,
         critic_grid: None,
         critic_samples: None,
         sim_settings: toml::Table::new(),
@@ -672,6 +687,9 @@ pub struct EvalRequest {
     pub max_steps: Option<u32>,
     /// Sample the learner's actions instead of taking the mode.
     pub stochastic: bool,
+    /// The mode, but sample right after a missed pick (agent mode only; see
+    /// [`EvalSpec::sample_after_miss`]).
+    pub sample_after_miss: bool,
     /// Take the residual from the critic over an `N × N` grid instead of the
     /// actor's mean (built-in SAC only; see [`crate::critic_select`]).
     pub critic_grid: Option<u32>,
@@ -746,8 +764,22 @@ pub fn eval_request(
         seed: req.seed,
         steps_per_command: config.planner.steps_per_command,
         stochastic: req.stochastic,
+        sample_after_miss: req.sample_after_miss,
     };
     let mut learner: Option<Box<dyn explorllm_api::Algorithm>> = None;
+    if req.sample_after_miss
+        && (req.method != Method::Agent
+            || req.stochastic
+            || req.critic_grid.is_some()
+            || req.critic_samples.is_some())
+    {
+        return Err(Error::Usage(
+            "--sample-after-miss samples the agent's own actor after a missed pick and takes \
+             its mode otherwise: it goes with the agent mode alone, without --stochastic, \
+             --critic-grid or --critic-samples"
+                .into(),
+        ));
+    }
     if req.critic_grid.is_some() || req.critic_samples.is_some() {
         if req.method == Method::Cap || req.stochastic {
             return Err(Error::Usage(
@@ -823,6 +855,9 @@ pub fn eval_request(
     }
     if let Some(n) = req.critic_samples {
         name.push_str(&format!(" + critic over {n} actor samples"));
+    }
+    if req.sample_after_miss {
+        name.push_str(" + sampled after a missed pick");
     }
     let mut rep = evaluate(
         req.method,

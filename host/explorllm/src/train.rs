@@ -752,6 +752,7 @@ pub fn train(
                 seed: EVAL_SEED,
                 steps_per_command: config.planner.steps_per_command,
                 stochastic: false,
+                sample_after_miss: false,
             };
             let rep = evaluate(
                 Method::Agent,
@@ -896,6 +897,7 @@ pub fn train(
             seed: EVAL_SEED,
             steps_per_command: config.planner.steps_per_command,
             stochastic: false,
+            sample_after_miss: false,
         };
         let mut rep = evaluate(
             Method::Agent,

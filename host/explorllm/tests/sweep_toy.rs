@@ -139,6 +139,7 @@ fn sweep_runs_skips_finished_runs_and_reports() -> anyhow::Result<()> {
         seed: 0,
         max_steps: None,
         stochastic: false,
+        sample_after_miss: false,
         critic_grid: None,
         critic_samples: None,
         sim_settings: toml::Table::new(),
@@ -252,6 +253,7 @@ fn sweep_runs_skips_finished_runs_and_reports() -> anyhow::Result<()> {
             colors,
             episodes: 4,
             stochastic: false,
+            sample_after_miss: false,
             ..req.clone()
         };
         let e = explorllm::eval::eval_request(

@@ -44,3 +44,9 @@ for i in no ao; do
   explorllm eval $A --task lh --init $i --episodes 50 --detector pixel --stochastic --json
   explorllm eval $A --task lh --init $i --episodes 50 --detector gt --json
 done
+
+# The mode with a sampled action only right after a missed pick (not the
+# paper's protocol): sample-after-miss.jsonl.
+for i in no ao; do for s in 0 1 2; do
+  explorllm eval $A --task lh --init $i --episodes 50 --detector pixel --seed $s --sample-after-miss --json --save sample-after-miss.jsonl
+done; done
