@@ -26,6 +26,26 @@ fn comparable(line: &str) -> serde_json::Value {
     v
 }
 
+/// `explorllm eval` of the kept seed-0 agent on LH-NO with `args` added;
+/// its standard output, which must be a success.
+fn eval_kept(args: &[&str]) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_explorllm"))
+        .args(["eval", "docs/results/lh-paper/hold-opening-seed0/agent"])
+        .args(["--task", "lh", "--init", "no", "--json"])
+        .args(args)
+        .current_dir(repo())
+        .output()
+        .expect("the explorllm binary runs");
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "eval of the kept agent {args:?} failed ({}):\n{stdout}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
 #[test]
 fn the_kept_lh_agent_reproduces_its_documented_mode_evaluation() {
     let dir = repo().join("docs/results/lh-paper/hold-opening-seed0");
@@ -35,20 +55,7 @@ fn the_kept_lh_agent_reproduces_its_documented_mode_evaluation() {
         .map(comparable)
         .find(|l| l["init"] == "no")
         .expect("a NO line in mode.jsonl");
-    let out = Command::new(env!("CARGO_BIN_EXE_explorllm"))
-        .args(["eval", "docs/results/lh-paper/hold-opening-seed0/agent"])
-        .args(["--task", "lh", "--init", "no", "--episodes", "50"])
-        .args(["--detector", "pixel", "--json"])
-        .current_dir(repo())
-        .output()
-        .expect("the explorllm binary runs");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "eval of the kept agent failed ({}):\n{stdout}\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let stdout = eval_kept(&["--episodes", "50", "--detector", "pixel"]);
     let got = comparable(stdout.lines().last().expect("a JSON line"));
     assert_eq!(
         got, want,
@@ -60,21 +67,9 @@ fn the_kept_lh_agent_reproduces_its_documented_mode_evaluation() {
 
 /// The steps of one `eval --trace` file, as JSON.
 fn trace_of(args: &[&str], trace: &std::path::Path) -> (serde_json::Value, Vec<serde_json::Value>) {
-    let out = Command::new(env!("CARGO_BIN_EXE_explorllm"))
-        .args(["eval", "docs/results/lh-paper/hold-opening-seed0/agent"])
-        .args(["--task", "lh", "--init", "no", "--episodes", "12", "--json"])
-        .args(args)
-        .arg("--trace")
-        .arg(trace)
-        .current_dir(repo())
-        .output()
-        .expect("the explorllm binary runs");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let mut all = vec!["--episodes", "12", "--trace", trace.to_str().unwrap()];
+    all.extend_from_slice(args);
+    let stdout = eval_kept(&all);
     let line: serde_json::Value =
         serde_json::from_str(stdout.lines().last().expect("a JSON line")).unwrap();
     let steps = std::fs::read_to_string(trace)
