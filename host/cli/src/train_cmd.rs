@@ -57,8 +57,8 @@ pub struct TrainArgs {
     /// Continue the finished run in --out to N steps in all (its
     /// train.total_steps raised to N; the config given must be the run's own
     /// but for that key, e.g. RUN/config.toml). The final checkpoint becomes
-    /// the periodic one of its step, the shorter run's final.json and
-    /// done.json move to RUN/extended/, and training resumes from there; a
+    /// the periodic one of its step, the shorter run's final.json, agent/
+    /// and done.json move to RUN/extended/, and training resumes from there; a
     /// repeated call resumes. Not bit-identical to a run trained to N from
     /// the start: the shorter run cut its last episode at its budget.
     #[arg(long, value_name = "N", conflicts_with_all = ["fork_from", "stop_after_warmup"])]

@@ -39,6 +39,27 @@ fn explorllm_refused(args: &[&str]) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
+/// Copies the folder `from` to `to`, leaving out every entry `skip` names.
+fn copy_tree(
+    from: &std::path::Path,
+    to: &std::path::Path,
+    skip: &dyn Fn(&std::path::Path) -> bool,
+) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let p = e.unwrap().path();
+        if skip(&p) {
+            continue;
+        }
+        let dst = to.join(p.file_name().unwrap());
+        if p.is_dir() {
+            copy_tree(&p, &dst, skip);
+        } else {
+            std::fs::copy(&p, &dst).unwrap();
+        }
+    }
+}
+
 /// The last line of a command's output, parsed as the JSON it must be.
 fn last_json(stdout: &str) -> serde_json::Value {
     let line = stdout.lines().last().expect("some output");
@@ -109,9 +130,13 @@ fn quick_example_generates_trains_and_evaluates() {
         "eval.csv",
         "final.json",
         "done.json",
+        "agent/export.json",
     ] {
         assert!(run.join(f).is_file(), "the run has no {f}");
     }
+    let done: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("done.json")).unwrap()).unwrap();
+    assert!(done["agent"].as_str().unwrap().ends_with("agent"), "{done}");
     // Two periodic evaluations (steps 120 and 240) were logged.
     let evals = std::fs::read_to_string(run.join("eval.csv")).unwrap();
     assert!(evals.lines().count() >= 3, "eval.csv:\n{evals}");
@@ -268,6 +293,23 @@ fn quick_example_generates_trains_and_evaluates() {
     };
     let (a, b) = (on(run_s), on(exported_s));
     assert_eq!(a, b, "the exported agent acts as the run's final one");
+    // The run's own export (RUN/agent) is the same agent, and `eval RUN`
+    // reads it once the checkpoints are gone (here: a copy of the run
+    // without them).
+    let kept = run.join("agent");
+    assert_eq!(
+        on(kept.to_str().unwrap()),
+        a,
+        "RUN/agent acts as the run's final agent"
+    );
+    let pruned = tmp.path().join("run-pruned");
+    copy_tree(&run, &pruned, &|p| p.ends_with("checkpoints"));
+    assert!(!pruned.join("checkpoints").exists());
+    assert_eq!(
+        on(pruned.to_str().unwrap()),
+        a,
+        "eval RUN falls back to RUN/agent"
+    );
     let e = explorllm_refused(&[
         "train",
         config_s,
@@ -280,6 +322,23 @@ fn quick_example_generates_trains_and_evaluates() {
     assert!(e.contains("exported checkpoint"), "{e}");
     let e = explorllm_refused(&["export", run_s, "--out", exported_s]);
     assert!(e.contains("exists already"), "{e}");
+    // An average whose base is an export has no buffer either: marked too.
+    let avg_x = tmp.path().join("avg-exports");
+    explorllm(&[
+        "average",
+        exported_s,
+        kept.to_str().unwrap(),
+        "--out",
+        avg_x.to_str().unwrap(),
+    ]);
+    assert!(
+        avg_x.join("export.json").is_file(),
+        "average of exports unmarked"
+    );
+    assert!(
+        !avg.join("export.json").exists(),
+        "average of checkpoints marked"
+    );
 
     // The critic's Q over the pick residual, drawn for two scenes.
     let qdir = tmp.path().join("qmap");
@@ -463,6 +522,11 @@ fn quick_example_generates_trains_and_evaluates() {
     assert_eq!(longer["steps"], 300, "{longer}");
     assert_eq!(longer["final_eval"][0]["train_step"], 300);
     assert!(run.join("extended/final-240.json").is_file());
+    assert!(run.join("extended/agent-240/export.json").is_file());
+    let agent300: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("agent/export.json")).unwrap())
+            .unwrap();
+    assert_eq!(agent300["step"], 300, "{agent300}");
     let e = explorllm_refused(&[
         "train",
         config_s,

@@ -40,7 +40,9 @@ pub struct AverageReport {
     /// Every source, in the order given.
     pub sources: Vec<Source>,
     /// The source whose loop state, config, optimiser moments and replay
-    /// buffer the average keeps: the one with the most steps.
+    /// buffer the average keeps: the one with the most steps. When it is an
+    /// export (`explorllm export`, a run's `agent/`) the average is one too:
+    /// evaluation only, marked like it.
     pub base: String,
 }
 
@@ -112,5 +114,20 @@ pub fn average(sources: &[PathBuf], out: &Path) -> Result<AverageReport> {
     };
     let json = serde_json::to_vec_pretty(&report).expect("plain data serialises");
     checkpoint::write_atomic(&dir.join(AVERAGE_FILE), &json)?;
+    if crate::export::is_export(&b.dir) {
+        // The base had no replay buffer or optimiser moments to keep: the
+        // average is evaluation-only too, and marked so that training
+        // refuses to start from it.
+        let marker = crate::export::ExportReport {
+            out: out.display().to_string(),
+            source: b.dir.display().to_string(),
+            step: b.loop_state.step,
+            source_bytes: b.learner.len() as u64,
+            bytes: bytes.len() as u64,
+            note: crate::export::NOTE,
+        };
+        let json = serde_json::to_vec_pretty(&marker).expect("plain data serialises");
+        checkpoint::write_atomic(&dir.join(crate::export::EXPORT_FILE), &json)?;
+    }
     Ok(report)
 }

@@ -150,7 +150,9 @@ pub fn latest(root: &Path) -> Option<PathBuf> {
 }
 
 /// Resolves what a user passed to `eval`: a checkpoint folder, or a run
-/// folder (its `checkpoints/final`, else its latest checkpoint).
+/// folder (its `checkpoints/final`, else its exported `agent` when the
+/// checkpoints were deleted after the run finished, else its latest
+/// checkpoint).
 pub fn resolve(path: &Path) -> Result<PathBuf> {
     if path.join(LOOP_FILE).exists() {
         return Ok(path.to_path_buf());
@@ -158,6 +160,10 @@ pub fn resolve(path: &Path) -> Result<PathBuf> {
     let root = path.join("checkpoints");
     if root.join("final").join(LOOP_FILE).exists() {
         return Ok(root.join("final"));
+    }
+    let agent = path.join(crate::train::AGENT_DIR);
+    if agent.join(LOOP_FILE).exists() && path.join("done.json").exists() {
+        return Ok(agent);
     }
     latest(&root).ok_or_else(|| Error::Checkpoint {
         path: path.to_path_buf(),

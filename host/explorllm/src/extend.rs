@@ -1,7 +1,8 @@
 //! Continuing a finished run to a larger budget (`train --extend-to N`).
 //!
 //! A finished run holds `checkpoints/final` (the state at its last step,
-//! replay buffer included), `final.json` (its final evaluations) and
+//! replay buffer included), `final.json` (its final evaluations), `agent/`
+//! (built-in SAC: the final checkpoint for evaluation only) and
 //! `done.json`. Extending it to `N` steps:
 //!
 //! 1. checks that the run's own config is the given one but for
@@ -10,9 +11,10 @@
 //!    (`checkpoints/step-…`, its `config.toml` now with `total_steps = N`)
 //!    and points `checkpoints/latest` at it;
 //! 3. writes the new `config.toml`;
-//! 4. moves `final.json` and `done.json` to `extended/final-<steps>.json`
-//!    and `extended/done-<steps>.json`, so the shorter run's final
-//!    evaluation stays beside the longer one's.
+//! 4. moves `final.json`, the exported `agent/` and `done.json` to
+//!    `extended/final-<steps>.json`, `extended/agent-<steps>` and
+//!    `extended/done-<steps>.json`, so the shorter run's final evaluation
+//!    and agent stay beside the longer one's.
 //!
 //! The training loop then resumes from that checkpoint as after a kill.
 //! Every step is safe to repeat: a call interrupted between two of them is
@@ -130,6 +132,12 @@ pub fn prepare(config: &ExperimentConfig, out: &Path) -> Result<Prepared> {
     if final_json.exists() {
         std::fs::rename(&final_json, &kept_final)
             .map_err(|e| Error::io("cannot rename into", &kept_final, e))?;
+    }
+    let agent = out.join(crate::train::AGENT_DIR);
+    if agent.exists() {
+        let kept_agent = history.join(format!("agent-{old_total}"));
+        std::fs::rename(&agent, &kept_agent)
+            .map_err(|e| Error::io("cannot rename into", &kept_agent, e))?;
     }
     let kept_done = history.join(format!("done-{old_total}.json"));
     std::fs::rename(&done, &kept_done)

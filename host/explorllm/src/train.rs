@@ -8,7 +8,10 @@
 //! one; see `[task] opening_fraction`), `metrics.csv` (`step,name,value` every
 //! `train.log_every` steps), `eval.csv` (periodic evaluations), `tb/`
 //! (TensorBoard event files), `checkpoints/` and, once finished,
-//! `final.json` (the final evaluations) and `done.json`.
+//! `final.json` (the final evaluations), with the built-in SAC `agent/`
+//! (an evaluation-only export of the final checkpoint, see
+//! [`crate::export`]: a few megabytes to keep once `checkpoints/` and its
+//! replay buffers are deleted) and `done.json`.
 //!
 //! Checkpoints are taken at the first episode boundary after every
 //! `train.checkpoint_every` steps. The simulator is reset from a seed
@@ -183,6 +186,10 @@ pub struct TrainSummary {
     pub final_eval: Vec<EvalReport>,
     /// True when `stop_at` ended the call early.
     pub interrupted: bool,
+    /// The evaluation-only export of the final agent (`RUN/agent`, built-in
+    /// SAC only; absent in runs finished before it was written).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub agent: Option<PathBuf>,
 }
 
 impl TrainSummary {
@@ -198,6 +205,7 @@ impl TrainSummary {
             counts: state.counts,
             final_eval: vec![],
             interrupted: true,
+            agent: None,
         }
     }
 }
@@ -927,6 +935,14 @@ pub fn train(
     }
     let final_json = serde_json::to_vec_pretty(&final_eval).expect("reports serialise");
     checkpoint::write_atomic(&out.join("final.json"), &final_json)?;
+    let agent = keep_agent(config, &ckpt_root.join("final"), out)?;
+    if let Some(a) = &agent {
+        obs.message(&format!(
+            "final agent exported to {} (evaluation only; `checkpoints/` is needed only to \
+             --resume or --extend-to this run)",
+            a.display()
+        ));
+    }
     let summary = TrainSummary {
         out_dir: out.to_path_buf(),
         steps: state.step,
@@ -936,6 +952,7 @@ pub fn train(
         counts: state.counts,
         final_eval,
         interrupted: false,
+        agent,
     };
     checkpoint::write_atomic(
         &done_path,
@@ -943,6 +960,25 @@ pub fn train(
     )?;
     obs.finish();
     Ok(summary)
+}
+
+/// Folder of a finished run that holds its final agent, evaluation only.
+pub const AGENT_DIR: &str = "agent";
+
+/// Exports the final checkpoint `final_dir` of the run in `out` to
+/// `out/agent` ([`AGENT_DIR`]) when the learner is the built-in SAC (the
+/// only one `export` knows); a folder left there by a finish that was cut
+/// short is replaced. Runs before `done.json`, so a finished run has it.
+fn keep_agent(config: &ExperimentConfig, final_dir: &Path, out: &Path) -> Result<Option<PathBuf>> {
+    if crate::qmap::require_builtin_sac(config, "export").is_err() {
+        return Ok(None);
+    }
+    let dir = out.join(AGENT_DIR);
+    if dir.exists() {
+        std::fs::remove_dir_all(&dir).map_err(|e| Error::io("cannot remove", &dir, e))?;
+    }
+    crate::export::export(final_dir, &dir)?;
+    Ok(Some(dir))
 }
 
 /// Whether an episode boundary at `step` may be the last one at or before
