@@ -1,13 +1,14 @@
-//! The LH agent kept in the repository (docs/results/lh-paper/
-//! hold-opening-seed0/agent, an `explorllm export` of the run's final
-//! checkpoint) still gives the evaluation documented for it.
+//! The agents kept in the repository (docs/results/lh-paper/
+//! hold-opening-seed0/agent and docs/results/sh-research/
+//! hold01-instructed-seed1/agent, `explorllm export`s of their runs' final
+//! checkpoints) still give the evaluations documented for them.
 //!
 //! This holds the project to its published figures: a change to the
 //! simulator, the detector, the perception, the network or the evaluation
 //! harness that alters what the agent sees or does shows up here, not months
 //! later in a table nobody can reproduce. If such a change is meant, say so
-//! in docs/results/lh-paper/README.md and re-run the evaluations of
-//! hold-opening-seed0/evals/commands.sh with the new build.
+//! in the folder's README.md and re-run the evaluations of the agent's
+//! evals/commands.sh with the new build.
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -29,9 +30,16 @@ fn comparable(line: &str) -> serde_json::Value {
 /// `explorllm eval` of the kept seed-0 agent on LH-NO with `args` added;
 /// its standard output, which must be a success.
 fn eval_kept(args: &[&str]) -> String {
+    let mut all = vec!["--task", "lh", "--init", "no"];
+    all.extend_from_slice(args);
+    eval_agent("docs/results/lh-paper/hold-opening-seed0/agent", &all)
+}
+
+/// `explorllm eval AGENT --json` with `args` added; its standard output,
+/// which must be a success.
+fn eval_agent(agent: &str, args: &[&str]) -> String {
     let out = Command::new(env!("CARGO_BIN_EXE_explorllm"))
-        .args(["eval", "docs/results/lh-paper/hold-opening-seed0/agent"])
-        .args(["--task", "lh", "--init", "no", "--json"])
+        .args(["eval", agent, "--json"])
         .args(args)
         .current_dir(repo())
         .output()
@@ -63,6 +71,37 @@ fn the_kept_lh_agent_reproduces_its_documented_mode_evaluation() {
          see this file's header for what to do",
         got["success_rate"], want["success_rate"]
     );
+}
+
+#[test]
+fn the_kept_sh_agent_reproduces_its_documented_evaluations() {
+    let dir = repo().join("docs/results/sh-research/hold01-instructed-seed1");
+    let documented = |file: &str, init: &str| {
+        std::fs::read_to_string(dir.join("evals").join(file))
+            .unwrap()
+            .lines()
+            .map(comparable)
+            .find(|l| l["init"] == init && l["eval_seed"] == 0)
+            .unwrap_or_else(|| panic!("no {init} line of evaluation seed 0 in {file}"))
+    };
+    let agent = "docs/results/sh-research/hold01-instructed-seed1/agent";
+    for (file, init, extra) in [
+        ("mode.jsonl", "no", None),
+        ("sample-after-miss.jsonl", "ao", Some("--sample-after-miss")),
+    ] {
+        let mut args = vec!["--task", "sh", "--init", init, "--episodes", "50"];
+        args.extend(["--detector", "pixel"]);
+        args.extend(extra);
+        let stdout = eval_agent(agent, &args);
+        let got = comparable(stdout.lines().last().expect("a JSON line"));
+        let want = documented(file, init);
+        assert_eq!(
+            got, want,
+            "the kept SH agent no longer gives its documented {file} line on {init} (success {} \
+             against {}): see this file's header for what to do",
+            got["success_rate"], want["success_rate"]
+        );
+    }
 }
 
 /// The steps of one `eval --trace` file, as JSON.
