@@ -51,7 +51,9 @@ pub struct EvalArgs {
     #[arg(long)]
     pub stochastic: bool,
     /// Take the mode, but sample the action of each step that follows a pick
-    /// which did not hold (agent mode). Not the paper's protocol: after a
+    /// which did not hold (agent, socratic and inner-monologue modes: the
+    /// SH agent the planners call is sampled after its miss the same way).
+    /// Not the paper's protocol: after a
     /// missed pick the scene is unchanged and the mode repeats it; this
     /// measures how much of the mode's failure is that repeat.
     #[arg(long, conflicts_with_all = ["stochastic", "critic_grid", "critic_samples"])]

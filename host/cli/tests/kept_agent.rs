@@ -177,17 +177,11 @@ fn sampling_after_a_miss_keeps_the_mode_until_the_first_miss_and_varies_the_retr
             "--task",
             "lh",
         ])
-        .args([
-            "--mode",
-            "inner-monologue",
-            "--sample-after-miss",
-            "--episodes",
-            "1",
-        ])
+        .args(["--mode", "cap", "--sample-after-miss", "--episodes", "1"])
         .current_dir(repo())
         .output()
         .unwrap();
     assert!(!e.status.success());
     let err = String::from_utf8_lossy(&e.stderr);
-    assert!(err.contains("agent mode alone"), "{err}");
+    assert!(err.contains("(not cap)"), "{err}");
 }

@@ -89,9 +89,10 @@ pub struct EvalSpec {
     /// whose mean misses apart from one that has not learned the task.
     pub stochastic: bool,
     /// Take the mode, but sample the action of a step that follows a pick
-    /// which did not hold (agent mode; not the paper's protocol). After a
-    /// missed pick the scene is unchanged, so the mode repeats the same
-    /// pick; this measures how much of the mode's failure is that repeat.
+    /// which did not hold (the agent and the planner modes, whose SH agent
+    /// acts; not the paper's protocol). After a missed pick the scene is
+    /// unchanged, so the mode repeats the same pick; this measures how much
+    /// of the mode's failure is that repeat.
     pub sample_after_miss: bool,
 }
 
@@ -545,6 +546,7 @@ pub fn evaluate(
                     .into();
                 let mut done = false;
                 let mut replans = 0;
+                let mut missed = false;
                 while !done && o.steps < max {
                     let Some(cmd) = queue.pop_front() else {
                         if method == Method::InnerMonologue && replans < max {
@@ -567,11 +569,14 @@ pub fn evaluate(
                         if o.steps >= max {
                             break;
                         }
+                        let sample = spec.stochastic || (spec.sample_after_miss && missed);
                         let a = l
-                            .act(&env.perceived().agent, !spec.stochastic)
+                            .act(&env.perceived().agent, !sample)
                             .map_err(|e| Error::plugin("learner.act (evaluation)", e))?;
                         let s = env.step(&a)?;
-                        trace.push(StepTrace::new(k, o.steps, Some(&cmd), env, &s));
+                        let t = StepTrace::new(k, o.steps, Some(&cmd), env, &s);
+                        missed = t.primitive == Primitive::Pick && !t.attached;
+                        trace.push(t);
                         if record(&mut o, &s.result) {
                             done = true;
                             break;
@@ -644,7 +649,7 @@ pub fn evaluate(
         train_seed: None,
         per_letter,
         stochastic: spec.stochastic && method != Method::Cap,
-        sample_after_miss: spec.sample_after_miss && method == Method::Agent,
+        sample_after_miss: spec.sample_after_miss && method != Method::Cap,
         critic_grid: None,
         critic_samples: None,
         sim_settings: toml::Table::new(),
@@ -687,7 +692,7 @@ pub struct EvalRequest {
     pub max_steps: Option<u32>,
     /// Sample the learner's actions instead of taking the mode.
     pub stochastic: bool,
-    /// The mode, but sample right after a missed pick (agent mode only; see
+    /// The mode, but sample right after a missed pick (not with `cap`; see
     /// [`EvalSpec::sample_after_miss`]).
     pub sample_after_miss: bool,
     /// Take the residual from the critic over an `N × N` grid instead of the
@@ -768,15 +773,15 @@ pub fn eval_request(
     };
     let mut learner: Option<Box<dyn explorllm_api::Algorithm>> = None;
     if req.sample_after_miss
-        && (req.method != Method::Agent
+        && (req.method == Method::Cap
             || req.stochastic
             || req.critic_grid.is_some()
             || req.critic_samples.is_some())
     {
         return Err(Error::Usage(
             "--sample-after-miss samples the agent's own actor after a missed pick and takes \
-             its mode otherwise: it goes with the agent mode alone, without --stochastic, \
-             --critic-grid or --critic-samples"
+             its mode otherwise: it goes with the agent, socratic and inner-monologue modes \
+             (not cap), without --stochastic, --critic-grid or --critic-samples"
                 .into(),
         ));
     }
