@@ -76,29 +76,41 @@ fn the_kept_lh_agent_reproduces_its_documented_mode_evaluation() {
 #[test]
 fn the_kept_sh_agent_reproduces_its_documented_evaluations() {
     let dir = repo().join("docs/results/sh-research/hold01-instructed-seed1");
-    let documented = |file: &str, init: &str| {
+    // The first line of `file` of evaluation seed 0 with this mode, init and
+    // sampling, on seen colours and letters.
+    let documented = |file: &str, mode: &str, init: &str, after_miss: bool| {
         std::fs::read_to_string(dir.join("evals").join(file))
             .unwrap()
             .lines()
             .map(comparable)
-            .find(|l| l["init"] == init && l["eval_seed"] == 0)
-            .unwrap_or_else(|| panic!("no {init} line of evaluation seed 0 in {file}"))
+            .find(|l| {
+                l["mode"] == mode
+                    && l["init"] == init
+                    && l["eval_seed"] == 0
+                    && l["colors"] == "seen"
+                    && l["letters"] == "seen"
+                    && l.get("sample_after_miss").is_some() == after_miss
+            })
+            .unwrap_or_else(|| panic!("no {mode} {init} line of evaluation seed 0 in {file}"))
     };
     let agent = "docs/results/sh-research/hold01-instructed-seed1/agent";
-    for (file, init, extra) in [
-        ("mode.jsonl", "no", None),
-        ("sample-after-miss.jsonl", "ao", Some("--sample-after-miss")),
+    for (file, mode, task, init, after_miss) in [
+        ("mode.jsonl", "agent", "sh", "no", false),
+        ("sample-after-miss.jsonl", "agent", "sh", "ao", true),
+        ("planners.jsonl", "socratic", "lh", "no", true),
     ] {
-        let mut args = vec!["--task", "sh", "--init", init, "--episodes", "50"];
-        args.extend(["--detector", "pixel"]);
-        args.extend(extra);
+        let mut args = vec!["--mode", mode, "--task", task, "--init", init];
+        args.extend(["--episodes", "50", "--detector", "pixel"]);
+        if after_miss {
+            args.push("--sample-after-miss");
+        }
         let stdout = eval_agent(agent, &args);
         let got = comparable(stdout.lines().last().expect("a JSON line"));
-        let want = documented(file, init);
+        let want = documented(file, mode, init, after_miss);
         assert_eq!(
             got, want,
-            "the kept SH agent no longer gives its documented {file} line on {init} (success {} \
-             against {}): see this file's header for what to do",
+            "the kept SH agent no longer gives its documented {file} line ({mode}, {init}; \
+             success {} against {}): see this file's header for what to do",
             got["success_rate"], want["success_rate"]
         );
     }

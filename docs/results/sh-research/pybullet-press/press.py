@@ -34,6 +34,11 @@ Per trial (one letter alone on a plane):
      was touched first is recorded), holds for --hold-ticks (default 0:
      suction "activates", fails), rises 1 mm per tick until its bottom is at
      10 cm, and the scene then settles 1 s with the tip held there.
+     --descent reach instead holds each 1 mm target until the tip is within
+     0.1 mm of it (at most 48 ticks) before checking contact, as Ravens'
+     movep waits for the arm to reach each pose: with the default "tick" the
+     constrained tip lags its pivot by about 4.6 mm at 0.24 m/s, so it keeps
+     pressing for a few ticks after contact is seen.
   4. Letter displacement P0 -> final: xy translation of its centre (mm and
      px), yaw change (deg), and the largest xy displacement of any vertex of
      the letter (mm and px: what the top-down image sees, rotation included).
@@ -48,6 +53,7 @@ Command line
   /tmp/pyb-venv/bin/python press.py [--trials 60] [--max-draws 400]
       [--seed 0] [--letters O,R,V] [--radii-mm 8,3] [--collision hulls,vhacd,hull]
       [--max-force 200] [--hold-ticks 0] [--plane-friction 1.0]
+      [--descent tick|reach] [--per-trial FILE] [--control 1]
   prints one JSON line per (collision, letter, tip radius); seeded, deterministic.
 
 Assumptions
@@ -286,6 +292,8 @@ def press(obj, yaw, z0, x, y, top, radius, args, cid):
             pts = p.getContactPoints(bodyA=tip, physicsClientId=cid)
             if pts:
                 info["first_contact"] = "letter" if any(c[2] == letter for c in pts) else "plane"
+                info["lag_mm"] = 1000 * (pose(tip, cid)[0][2] - zc)
+                info["contact_distance_mm"] = 1000 * min(c[8] for c in pts)
                 break
         for _ in range(args.hold_ticks):
             tick(zc)
@@ -341,6 +349,7 @@ def main():
     ap.add_argument("--plane-friction", type=float, default=1.0)
     ap.add_argument("--descent", choices=["tick", "reach"], default="tick",
                     help="tick: the pivot moves 1 mm per tick; reach: each 1 mm target is held until the tip is within 0.1 mm (at most 48 ticks)")
+    ap.add_argument("--per-trial", default="", help="also write one JSON line per trial to this file")
     ap.add_argument("--control", type=int, default=1, help="also run the no-tip control (1/0)")
     args = ap.parse_args()
     kinds = args.collision.split(",")
@@ -348,9 +357,10 @@ def main():
     if args.control:
         radii.append(0.0)
     tmp = tempfile.mkdtemp(prefix="press-")
+    per_trial = open(args.per_trial, "w") if args.per_trial else None
     sim = p.connect(p.DIRECT)
     rule_cid = p.connect(p.DIRECT)
-    for li, letter in enumerate(args.letters.split(",")):
+    for letter in args.letters.split(","):
         objs, verts = build_assets(letter, kinds, tmp)
         z0 = -float(verts[:, 2].min())
         # Rule client: plane + the project's convex parts (what the camera sees).
@@ -358,7 +368,8 @@ def main():
         make_plane(args.plane_friction, rule_cid)
         rule_letter, _ = make_letter(objs["hulls"], [0, 0, z0], [0, 0, 0, 1], rule_cid)
         for kind in kinds:
-            rng = np.random.RandomState(args.seed * 1000 + li)  # same draws for every collision kind
+            # Same draws for every collision kind and whichever letters are run.
+            rng = np.random.RandomState(args.seed * 1000 + int(CODES[letter]))
             kept, draws, nparts = [], 0, None
             while len(kept) < args.trials and draws < args.max_draws:
                 draws += 1
@@ -376,6 +387,12 @@ def main():
                     pos0, orn0, pos1, orn1, info = press(objs[kind], yaw, z0, x, y, top, radius, args, sim)
                     t, dyaw, vmax, dz = displacement(pos0, orn0, pos1, orn1, verts)
                     rows.append((t, dyaw, vmax, dz, info, frac))
+                    if per_trial:
+                        per_trial.write(json.dumps({
+                            "collision": kind, "letter": letter, "tip_radius_mm": round(radius * 1000, 3),
+                            "yaw": yaw, "x": x, "y": y, "rule_fraction": frac,
+                            "translation_mm": t, "yaw_deg": dyaw, "max_vertex_shift_mm": vmax, "dz_mm": dz, **info,
+                        }) + "\n")
                 t = [r[0] for r in rows]
                 yaw_abs = [abs(r[1]) for r in rows]
                 vmax = [r[2] for r in rows]
