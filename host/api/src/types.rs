@@ -424,6 +424,19 @@ pub struct AgentObservation {
     pub index: Vec<f32>,
     /// `num_objects` flags: 1 = detected, 0 = masked slot (its other fields are zero).
     pub present: Vec<f32>,
+    /// The miss memory, an opt-in addition that is not the paper's
+    /// observation: empty when it is off (the default, and the paper), or
+    /// `num_objects × 3` values, per slot `(missed, x, y)`: `missed` is 1
+    /// when the last pick aimed at this object in the current scene did not
+    /// attach and 0 otherwise, and `x`, `y` are that pick's residual in the
+    /// action's `[-1, 1]` units (0 when `missed` is 0). Every slot is
+    /// cleared when a pick attaches, when a place is executed and at reset.
+    /// Why: a failed suction leaves the scene, and so the rest of the
+    /// observation, unchanged, and a deterministic actor then repeats the
+    /// missed pick; with the memory it can learn to try elsewhere. Set by
+    /// `[perception.settings] miss_memory = true` in an experiment config.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub missed: Vec<f32>,
 }
 
 /// One transition for the learner (WIT `transition`).

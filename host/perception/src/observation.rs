@@ -246,6 +246,7 @@ pub fn build_observation_with(
         goal: vec![0.0; n * 2],
         index: vec![0.0; n],
         present: vec![0.0; n],
+        missed: Vec::new(),
     };
     let (w, h) = (obs.image.width as f32, obs.image.height as f32);
     let mut out = Perceived {

@@ -29,6 +29,7 @@ pub fn random_observation(rng: &mut ChaCha8Rng, objects: usize) -> AgentObservat
             .collect(),
         index: (0..n).map(|i| i as f32 / (n - 1).max(1) as f32).collect(),
         present: vec![1.0; n],
+        missed: Vec::new(),
     }
 }
 

@@ -143,6 +143,7 @@ pub fn sample_agent_observation() -> AgentObservation {
         goal: (0..n * 2).map(|i| f32::from(i == 0 || i == 9)).collect(),
         index: (0..n).map(|i| i as f32 / (n - 1) as f32).collect(),
         present: vec![1.0; n],
+        missed: Vec::new(),
     }
 }
 

@@ -203,7 +203,8 @@ mirror!(AgentObservation {
     in_hand,
     goal,
     index,
-    present
+    present,
+    missed
 });
 mirror!(Transition {
     observation,
