@@ -8,7 +8,6 @@
 
 use anyhow::{Context, Result};
 use explorllm_rl::checkpoint;
-use explorllm_rl::network::EXTRAS;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::path::PathBuf;
@@ -54,7 +53,8 @@ fn main() -> Result<()> {
     let a = sac.config().action_dim;
     let per = sac.buffer().layout().floats;
     // Per object the network's extras, then one present flag each.
-    let objects = per / (EXTRAS + 1);
+    let e = sac.config().extras();
+    let objects = per / (e + 1);
     let cb = sac.buffer().layout().crop_bytes;
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let mut rows: Vec<Row> = Vec::new();
@@ -156,13 +156,13 @@ fn main() -> Result<()> {
         let flags = |f: &[f32]| -> String {
             (0..objects)
                 .map(|i| {
-                    let t = &f[i * 6..i * 6 + 6];
+                    let t = &f[i * e..i * e + 6];
                     format!(
                         "{}{}{}{}",
                         if t[2] > 0.5 { 'H' } else { '.' },
                         if t[3] > 0.5 { 'P' } else { '.' },
                         if t[4] > 0.5 { 'B' } else { '.' },
-                        if f[objects * 6 + i] > 0.5 { '+' } else { '-' }
+                        if f[objects * e + i] > 0.5 { '+' } else { '-' }
                     )
                 })
                 .collect::<Vec<_>>()

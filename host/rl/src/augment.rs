@@ -27,9 +27,12 @@
 //! as four times as many plain ones. The observation's other features
 //! (centres, goals, in-hand flags, letter indices) are not turned: they say
 //! where objects are on the table and which is which, which no residual
-//! depends on.
+//! depends on. The miss memory's residuals
+//! ([`crate::SacConfig::miss_memory`]) are residuals too, in the action's
+//! units and axes, so [`rotate_missed`] turns them with the row's turn.
 
 use crate::kernels::geometry::{CROP, CROP_LEN, IN_C, PH, PLANE_STORED};
+use crate::network::{EXTRAS, extras};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -99,7 +102,8 @@ pub fn rotate_residual(x: f32, y: f32, k: u8) -> (f32, f32) {
 /// Turns each row of a sampled minibatch by its own `k ~ U{0, 1, 2, 3}`
 /// drawn from `rng`: every crop of the observation and of the next
 /// observation, and the residual (the action's last two dimensions).
-/// `crop_bytes` is a row's crop bytes (`objects × CROP_LEN`).
+/// `crop_bytes` is a row's crop bytes (`objects × CROP_LEN`). Returns each
+/// row's number of quarter turns, for [`rotate_missed`].
 pub fn rotate_rows(
     obs_crops: &mut [u8],
     next_crops: &mut [u8],
@@ -107,7 +111,7 @@ pub fn rotate_rows(
     crop_bytes: usize,
     action_dim: usize,
     rng: &mut ChaCha8Rng,
-) {
+) -> Vec<u8> {
     debug_assert!(action_dim >= 2 && crop_bytes.is_multiple_of(CROP_LEN));
     let rows = actions.len() / action_dim;
     // The turns are drawn in row order, then the rows are turned on the
@@ -132,6 +136,30 @@ pub fn rotate_rows(
         let (x, y) = rotate_residual(a[action_dim - 2], a[action_dim - 1], k);
         a[action_dim - 2] = x;
         a[action_dim - 1] = y;
+    }
+    turns
+}
+
+/// Turns the miss memory's residuals in stored float rows of the attention
+/// layout with the miss memory over `objects` slots
+/// ([`crate::obs::attention_layout`]`(objects, true)`), row `r` by
+/// `turns[r]` quarter turns as [`rotate_residual`] turns the action's: each
+/// object's `(x, y)` after its missed flag. A flag of 0 has a zero residual,
+/// which stays zero.
+pub fn rotate_missed(floats: &mut [f32], turns: &[u8], objects: usize) {
+    let e = extras(true);
+    let per = objects * (e + 1);
+    debug_assert_eq!(floats.len(), per * turns.len());
+    for (row, &k) in floats.chunks_exact_mut(per).zip(turns) {
+        if k % 4 == 0 {
+            continue;
+        }
+        for i in 0..objects {
+            let o = i * e + EXTRAS + 1;
+            let (x, y) = rotate_residual(row[o], row[o + 1], k);
+            row[o] = x;
+            row[o + 1] = y;
+        }
     }
 }
 
@@ -240,5 +268,36 @@ mod tests {
             }
         }
         assert!(turns.iter().all(|&t| t >= 5), "each turn drawn: {turns:?}");
+    }
+
+    /// The miss memory's residuals turn as the action's do, and nothing
+    /// else in the row moves.
+    #[test]
+    fn missed_residuals_turn_with_the_row() {
+        let objects = 2;
+        let e = extras(true);
+        let per = objects * (e + 1);
+        let rows = 4;
+        let floats: Vec<f32> = (0..rows * per).map(|i| i as f32 * 0.01 - 0.3).collect();
+        let turns = [0u8, 1, 2, 3];
+        let mut turned = floats.clone();
+        rotate_missed(&mut turned, &turns, objects);
+        for (r, &k) in turns.iter().enumerate() {
+            let (a, b) = (
+                &floats[r * per..(r + 1) * per],
+                &turned[r * per..(r + 1) * per],
+            );
+            for j in 0..per {
+                let slot = (j < objects * e).then(|| (j / e, j % e));
+                match slot {
+                    Some((i, c)) if c == EXTRAS + 1 => {
+                        let want = rotate_residual(a[j], a[j + 1], k);
+                        assert_eq!((b[j], b[j + 1]), want, "row {r} object {i}");
+                    }
+                    Some((_, c)) if c == EXTRAS + 2 => {}
+                    _ => assert_eq!(a[j], b[j], "row {r} value {j}"),
+                }
+            }
+        }
     }
 }

@@ -184,6 +184,21 @@ pub struct SacConfig {
     /// `any`.
     #[serde(skip_serializing_if = "HoldLabel::is_any")]
     pub pick_hold_label: HoldLabel,
+    /// The observations carry the miss memory
+    /// ([`explorllm_api::AgentObservation::missed`]: per object whether its
+    /// last pick in this scene missed, and that pick's residual), and each
+    /// object token of the attention network takes those 3 values after the
+    /// paper's 6 ([`crate::network::extras`]: 9 per object, tokens of 21).
+    /// Why: a failed suction leaves the scene and so the paper's observation
+    /// unchanged, and a deterministic actor then repeats a missed pick
+    /// forever; with the memory in its input it can learn to try elsewhere.
+    /// An observation whose `missed` does not match this setting is refused.
+    /// In an experiment config set it together with `[perception.settings]
+    /// miss_memory = true`, which makes the environment fill the memory.
+    /// Not the paper's observation. Attention network only. Left out of the
+    /// manifest when false, so checkpoints without it are unchanged.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub miss_memory: bool,
     /// Adam β₁ (PyTorch: 0.9).
     pub adam_beta1: f64,
     /// Adam β₂ (PyTorch: 0.999).
@@ -219,6 +234,7 @@ impl Default for SacConfig {
             rotation_augment: false,
             pick_hold_coef: 0.0,
             pick_hold_label: HoldLabel::Any,
+            miss_memory: false,
             adam_beta1: 0.9,
             adam_beta2: 0.999,
             adam_eps: 1e-8,
@@ -352,7 +368,20 @@ impl SacConfig {
                     .into(),
             );
         }
+        if self.miss_memory && !matches!(self.policy, PolicyKind::Attention { .. }) {
+            return Err(
+                "miss_memory adds per-object values to the attention observation: it needs \
+                 the attention policy; remove it for an MLP policy"
+                    .into(),
+            );
+        }
         Ok(())
+    }
+
+    /// Per-object values besides the crop of this learner's attention
+    /// observation ([`crate::network::extras`]).
+    pub fn extras(&self) -> usize {
+        crate::network::extras(self.miss_memory)
     }
 }
 

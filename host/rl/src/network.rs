@@ -9,6 +9,11 @@
 //! self-attention (q, k, v without bias, output projection with bias, scores
 //! scaled by `1/√18`), then `Linear(6·18→6·18)+ReLU` and `Linear(→32)+ReLU`.
 //! Absent objects (present flag 0) are masked out as attention keys.
+//!
+//! With [`SacConfig::miss_memory`](crate::SacConfig::miss_memory) (not the
+//! paper's network) each token carries three more values, the observation's
+//! miss memory `(missed, x, y)`, so tokens are 21 wide and the sizes of the
+//! attention and of `fc2`/`fc3` follow.
 
 use crate::heads::{DenseMlp, Grads, Tape};
 use crate::kernels::{self, BatchStats, BnStats, KernelPath, geometry};
@@ -16,12 +21,33 @@ use crate::params::Init;
 use candle_core::{D, Result, Tensor, Var};
 use std::sync::Arc;
 
-/// Features of one object token: 12 crop features + centre 2 + in-hand 1 +
-/// goal 2 + index 1.
+/// Features of one object token of the paper's network: 12 crop features +
+/// centre 2 + in-hand 1 + goal 2 + index 1. With the miss memory a token is
+/// [`token_dim`]`(true)` wide.
 pub const TOKEN_DIM: usize = geometry::FEATURES + EXTRAS;
-/// Per-object values besides the crop: centre x, y, in-hand, goal pick, goal
-/// place, index.
+/// Per-object values besides the crop in the paper's observation: centre x,
+/// y, in-hand, goal pick, goal place, index. The learner's own count is
+/// [`extras`] of its configuration.
 pub const EXTRAS: usize = 6;
+/// Per-object values the miss memory adds after [`EXTRAS`]: missed, and the
+/// missed pick's residual x, y
+/// ([`AgentObservation::missed`](explorllm_api::AgentObservation::missed)).
+pub const MISS_EXTRAS: usize = 3;
+
+/// Per-object values besides the crop: [`EXTRAS`], plus [`MISS_EXTRAS`]
+/// with the miss memory.
+pub const fn extras(miss_memory: bool) -> usize {
+    if miss_memory {
+        EXTRAS + MISS_EXTRAS
+    } else {
+        EXTRAS
+    }
+}
+
+/// Width of one object token: the crop features and [`extras`].
+pub const fn token_dim(miss_memory: bool) -> usize {
+    geometry::FEATURES + extras(miss_memory)
+}
 /// Output of the attention encoder (research code `features_dim=32`).
 pub const ATTENTION_FEATURES: usize = 32;
 
@@ -33,7 +59,8 @@ pub struct ObsBatch {
     /// Crops as u8, `batch · objects` crops of [`geometry::CROP_LEN`] bytes
     /// (empty for vector observations).
     pub crops: Arc<Vec<u8>>,
-    /// `[batch, objects, 6]` per-object values for the attention encoder, or
+    /// `[batch, objects, extras]` per-object values for the attention
+    /// encoder (`extras` = [`extras`] of the learner's configuration), or
     /// `[batch, dim]` for vector observations.
     pub extras: Tensor,
     /// `[batch, 1, objects]` additive attention bias masking absent objects
@@ -100,6 +127,8 @@ pub struct AttentionEncoder {
     /// Batch-norm running statistics of the convolution stack.
     pub running: BnStats,
     objects: usize,
+    /// Width of one token ([`token_dim`]).
+    token: usize,
     /// The stack ends with the paper's final max-pool (12 features per
     /// crop); without it the second layer's 2 × 2 positions are kept (48).
     pool: bool,
@@ -125,24 +154,33 @@ fn conv_init(init: &mut Init) -> Vec<f32> {
 }
 
 impl AttentionEncoder {
-    /// Creates the encoder for `objects` object slots; `pool` keeps the
+    /// Creates the encoder for `objects` object slots with `extras`
+    /// per-object values besides the crop ([`extras`]); `pool` keeps the
     /// paper's final max-pool (see [`SacConfig::final_pool`](crate::SacConfig::final_pool)).
-    pub fn new(init: &mut Init, objects: usize, pool: bool, path: KernelPath) -> Result<Self> {
+    pub fn new(
+        init: &mut Init,
+        objects: usize,
+        extras: usize,
+        pool: bool,
+        path: KernelPath,
+    ) -> Result<Self> {
         let conv = conv_init(init);
+        let token = geometry::FEATURES + extras;
         let conv = init.add("conv_stack", conv, &[geometry::N_PARAMS])?;
         let f = geometry::FEATURES;
         let width = geometry::features(pool);
         Ok(AttentionEncoder {
             conv,
             fc1: Linear::new(init, "fc1", width, f, true)?,
-            q: Linear::new(init, "attn.q", TOKEN_DIM, TOKEN_DIM, false)?,
-            k: Linear::new(init, "attn.k", TOKEN_DIM, TOKEN_DIM, false)?,
-            v: Linear::new(init, "attn.v", TOKEN_DIM, TOKEN_DIM, false)?,
-            o: Linear::new(init, "attn.o", TOKEN_DIM, TOKEN_DIM, true)?,
-            fc2: Linear::new(init, "fc2", objects * TOKEN_DIM, objects * TOKEN_DIM, true)?,
-            fc3: Linear::new(init, "fc3", objects * TOKEN_DIM, ATTENTION_FEATURES, true)?,
+            q: Linear::new(init, "attn.q", token, token, false)?,
+            k: Linear::new(init, "attn.k", token, token, false)?,
+            v: Linear::new(init, "attn.v", token, token, false)?,
+            o: Linear::new(init, "attn.o", token, token, true)?,
+            fc2: Linear::new(init, "fc2", objects * token, objects * token, true)?,
+            fc3: Linear::new(init, "fc3", objects * token, ATTENTION_FEATURES, true)?,
             running: BnStats::initial(),
             objects,
+            token,
             pool,
             path,
         })
@@ -167,7 +205,7 @@ impl AttentionEncoder {
         obs: &ObsBatch,
         mode: Mode,
     ) -> Result<(Tensor, Option<BatchStats>)> {
-        let (b, n) = (obs.batch, self.objects);
+        let (b, n, token) = (obs.batch, self.objects, self.token);
         let crops = b * n;
         let (feat, stats) = match mode {
             Mode::Train | Mode::TrainNoGrad => {
@@ -198,18 +236,18 @@ impl AttentionEncoder {
             .forward(&feat)?
             .relu()?
             .reshape((b, n, geometry::FEATURES))?;
-        let tokens = Tensor::cat(&[&feat, &obs.extras], 2)?.reshape((crops, TOKEN_DIM))?;
-        let q = self.q.forward(&tokens)?.reshape((b, n, TOKEN_DIM))?;
-        let k = self.k.forward(&tokens)?.reshape((b, n, TOKEN_DIM))?;
-        let v = self.v.forward(&tokens)?.reshape((b, n, TOKEN_DIM))?;
-        let scale = 1.0 / (TOKEN_DIM as f64).sqrt();
+        let tokens = Tensor::cat(&[&feat, &obs.extras], 2)?.reshape((crops, token))?;
+        let q = self.q.forward(&tokens)?.reshape((b, n, token))?;
+        let k = self.k.forward(&tokens)?.reshape((b, n, token))?;
+        let v = self.v.forward(&tokens)?.reshape((b, n, token))?;
+        let scale = 1.0 / (token as f64).sqrt();
         let mut scores = (q.matmul(&k.t()?)? * scale)?;
         if let Some(bias) = &obs.key_bias {
             scores = scores.broadcast_add(bias)?;
         }
         let attn = candle_nn::ops::softmax(&scores, D::Minus1)?;
-        let mixed = attn.matmul(&v)?.reshape((crops, TOKEN_DIM))?;
-        let out = self.o.forward(&mixed)?.reshape((b, n * TOKEN_DIM))?;
+        let mixed = attn.matmul(&v)?.reshape((crops, token))?;
+        let out = self.o.forward(&mixed)?.reshape((b, n * token))?;
         let h = self.fc2.forward(&out)?.relu()?;
         Ok((self.fc3.forward(&h)?.relu()?, stats))
     }
@@ -286,6 +324,8 @@ pub enum EncoderSpec {
     Attention {
         /// Object slots.
         objects: usize,
+        /// Per-object values besides the crop ([`extras`]).
+        extras: usize,
         /// The paper's final max-pool of the convolution stack.
         final_pool: bool,
     },
@@ -301,9 +341,10 @@ impl EncoderSpec {
         Ok(match self {
             EncoderSpec::Attention {
                 objects,
+                extras,
                 final_pool,
             } => Encoder::Attention(Box::new(AttentionEncoder::new(
-                init, objects, final_pool, path,
+                init, objects, extras, final_pool, path,
             )?)),
             EncoderSpec::Flat { dim } => Encoder::Flat(dim),
         })

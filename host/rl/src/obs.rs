@@ -5,7 +5,7 @@ use crate::buffer::{ObsLayout, ObsRecord};
 use crate::config::HoldLabel;
 use crate::error::RlError;
 use crate::kernels::geometry::{CROP, CROP_LEN, IN_C, crop_to_phase_u8};
-use crate::network::{EXTRAS, ObsBatch};
+use crate::network::{MISS_EXTRAS, ObsBatch, extras};
 use candle_core::{Device, Tensor};
 use explorllm_api::AgentObservation;
 use std::sync::Arc;
@@ -15,16 +15,23 @@ use std::sync::Arc;
 const ABSENT_BIAS: f32 = -1e4;
 
 /// The stored layout of an attention observation over `objects` slots:
-/// u8 crops, then per object the 6 extras, then the 6 present flags.
-pub fn attention_layout(objects: usize) -> ObsLayout {
+/// u8 crops, then per object its [`extras`] values (6, or 9 with the miss
+/// memory), then the `objects` present flags.
+pub fn attention_layout(objects: usize, miss_memory: bool) -> ObsLayout {
     ObsLayout {
         crop_bytes: objects * CROP_LEN,
-        floats: objects * (EXTRAS + 1),
+        floats: objects * (extras(miss_memory) + 1),
     }
 }
 
-/// Quantises and packs one observation; says what is wrong with a malformed one.
-pub fn record_from_agent(o: &AgentObservation, objects: usize) -> Result<ObsRecord, RlError> {
+/// Quantises and packs one observation for a learner built with or without
+/// the miss memory; says what is wrong with a malformed one, and which
+/// option to set for one whose miss memory does not match the learner's.
+pub fn record_from_agent(
+    o: &AgentObservation,
+    objects: usize,
+    miss_memory: bool,
+) -> Result<ObsRecord, RlError> {
     let n = objects;
     let bad = |what: &str, got: usize, want: usize| {
         RlError::Input(format!(
@@ -49,13 +56,38 @@ pub fn record_from_agent(o: &AgentObservation, objects: usize) -> Result<ObsReco
             return Err(bad(what, got, want));
         }
     }
+    match (miss_memory, o.missed.len()) {
+        (false, 0) => {}
+        (false, got) => {
+            return Err(RlError::Input(format!(
+                "observation carries the miss memory (`missed` has {got} values) but this \
+                 learner was built without it: set `miss_memory = true` in the SAC settings \
+                 ([algorithm.settings]) to learn from it, or set `[perception.settings] \
+                 miss_memory = false` to leave it out of the observation"
+            )));
+        }
+        (true, 0) => {
+            return Err(RlError::Input(
+                "observation has no miss memory (`missed` is empty) but this learner was \
+                 built with `miss_memory = true`: set `[perception.settings] miss_memory = \
+                 true` so that the environment fills it, or remove miss_memory from the SAC \
+                 settings ([algorithm.settings])"
+                    .into(),
+            ));
+        }
+        (true, got) if got != MISS_EXTRAS * n => {
+            return Err(bad("missed", got, MISS_EXTRAS * n));
+        }
+        (true, _) => {}
+    }
     let finite = |v: &[f32]| v.iter().all(|x| x.is_finite());
     if !(finite(&o.crops)
         && finite(&o.centres)
         && finite(&o.in_hand)
         && finite(&o.goal)
         && finite(&o.index)
-        && finite(&o.present))
+        && finite(&o.present)
+        && finite(&o.missed))
     {
         return Err(RlError::Input(
             "observation contains NaN or infinite values".into(),
@@ -69,7 +101,7 @@ pub fn record_from_agent(o: &AgentObservation, objects: usize) -> Result<ObsReco
     {
         crop_to_phase_u8(src, dst);
     }
-    let mut floats = Vec::with_capacity(n * (EXTRAS + 1));
+    let mut floats = Vec::with_capacity(n * (extras(miss_memory) + 1));
     for i in 0..n {
         floats.extend_from_slice(&[
             o.centres[2 * i],
@@ -79,17 +111,23 @@ pub fn record_from_agent(o: &AgentObservation, objects: usize) -> Result<ObsReco
             o.goal[2 * i + 1],
             o.index[i],
         ]);
+        if miss_memory {
+            floats.extend_from_slice(&o.missed[MISS_EXTRAS * i..MISS_EXTRAS * (i + 1)]);
+        }
     }
     floats.extend_from_slice(&o.present);
     Ok(ObsRecord { crops, floats })
 }
 
-/// Builds the network input for `rows` stored observations.
+/// Builds the network input for `rows` stored observations (attention
+/// layout over `objects` slots of [`attention_layout`]`(objects,
+/// miss_memory)`, or vector observations for `None`).
 pub fn batch_from_rows(
     crops: Vec<u8>,
     floats: &[f32],
     rows: usize,
     objects: Option<usize>,
+    miss_memory: bool,
 ) -> candle_core::Result<ObsBatch> {
     let dev = &Device::Cpu;
     match objects {
@@ -103,14 +141,15 @@ pub fn batch_from_rows(
             })
         }
         Some(n) => {
-            let per = n * (EXTRAS + 1);
-            let mut extras = Vec::with_capacity(rows * n * EXTRAS);
+            let e = extras(miss_memory);
+            let per = n * (e + 1);
+            let mut extras = Vec::with_capacity(rows * n * e);
             let mut bias = Vec::with_capacity(rows * n);
             let mut any_absent = false;
             for r in 0..rows {
                 let row = &floats[r * per..(r + 1) * per];
-                extras.extend_from_slice(&row[..n * EXTRAS]);
-                for &p in &row[n * EXTRAS..] {
+                extras.extend_from_slice(&row[..n * e]);
+                for &p in &row[n * e..] {
                     let absent = p < 0.5;
                     any_absent |= absent;
                     bias.push(if absent { ABSENT_BIAS } else { 0.0 });
@@ -124,7 +163,7 @@ pub fn batch_from_rows(
             Ok(ObsBatch {
                 batch: rows,
                 crops: Arc::new(crops),
-                extras: Tensor::from_vec(extras, (rows, n, EXTRAS), dev)?,
+                extras: Tensor::from_vec(extras, (rows, n, e), dev)?,
                 key_bias,
             })
         }
@@ -132,7 +171,7 @@ pub fn batch_from_rows(
 }
 
 /// The hold labels of `rows` stored transitions (attention layout over
-/// `objects` slots): for a row whose observation has nothing in the gripper,
+/// `objects` slots, with or without the miss memory): for a row whose observation has nothing in the gripper,
 /// 1 when its next observation has something in it that `label` counts
 /// (any object, or only the one the goal flags mark to pick) and 0 when
 /// not; `None` for a row that already holds an object. The in-hand flag is
@@ -143,16 +182,16 @@ pub fn hold_labels(
     next_floats: &[f32],
     rows: usize,
     objects: usize,
+    miss_memory: bool,
     label: HoldLabel,
 ) -> Vec<Option<f32>> {
-    let per = objects * (EXTRAS + 1);
-    let in_hand = |row: &[f32], i: usize| row[i * EXTRAS + 2] > 0.5;
+    let e = extras(miss_memory);
+    let per = objects * (e + 1);
+    let in_hand = |row: &[f32], i: usize| row[i * e + 2] > 0.5;
     let holds = |row: &[f32]| (0..objects).any(|i| in_hand(row, i));
     let counts = |obs: &[f32], next: &[f32]| match label {
         HoldLabel::Any => holds(next),
-        HoldLabel::Instructed => {
-            (0..objects).any(|i| in_hand(next, i) && obs[i * EXTRAS + 3] > 0.5)
-        }
+        HoldLabel::Instructed => (0..objects).any(|i| in_hand(next, i) && obs[i * e + 3] > 0.5),
     };
     (0..rows)
         .map(|r| {
@@ -198,12 +237,74 @@ mod tests {
             .flat_map(row)
             .collect();
         assert_eq!(
-            hold_labels(&obs, &next, 5, 2, HoldLabel::Any),
+            hold_labels(&obs, &next, 5, 2, false, HoldLabel::Any),
             vec![Some(1.0), Some(0.0), None, None, Some(1.0)]
         );
         assert_eq!(
-            hold_labels(&obs, &next, 5, 2, HoldLabel::Instructed),
+            hold_labels(&obs, &next, 5, 2, false, HoldLabel::Instructed),
             vec![Some(1.0), Some(0.0), None, None, Some(0.0)]
         );
+        // The same rows with a miss memory (flags and residuals of 1, so
+        // that a read at the plain layout's offsets would see them): the
+        // same labels.
+        let widen = |rows: &[f32]| -> Vec<f32> {
+            rows.chunks_exact(2 * 6 + 2)
+                .flat_map(|r| {
+                    let mut v = Vec::new();
+                    for i in 0..2 {
+                        v.extend_from_slice(&r[i * 6..i * 6 + 6]);
+                        v.extend_from_slice(&[1.0, 1.0, 1.0]);
+                    }
+                    v.extend_from_slice(&r[12..]);
+                    v
+                })
+                .collect()
+        };
+        let (wo, wn) = (widen(&obs), widen(&next));
+        for label in [HoldLabel::Any, HoldLabel::Instructed] {
+            assert_eq!(
+                hold_labels(&wo, &wn, 5, 2, true, label),
+                hold_labels(&obs, &next, 5, 2, false, label)
+            );
+        }
+    }
+
+    /// The miss memory is packed after each object's six values and
+    /// reaches the batch's extras; without it the row is the plain one.
+    #[test]
+    fn the_miss_memory_is_packed_per_object() {
+        let n = 2;
+        let o = AgentObservation {
+            num_objects: n as u32,
+            crop_size: CROP as u32,
+            crops: vec![0.5; n * CROP * CROP * IN_C],
+            centres: vec![0.1, 0.2, 0.3, 0.4],
+            in_hand: vec![0.0, 0.0],
+            goal: vec![1.0, 0.0, 0.0, 1.0],
+            index: vec![0.0, 1.0],
+            present: vec![1.0, 1.0],
+            missed: vec![0.0, 0.0, 0.0, 1.0, 0.25, -0.5],
+        };
+        let rec = record_from_agent(&o, n, true).unwrap();
+        assert_eq!(attention_layout(n, true).floats, rec.floats.len());
+        assert_eq!(
+            rec.floats,
+            vec![
+                0.1, 0.2, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, //
+                0.3, 0.4, 0.0, 0.0, 1.0, 1.0, 1.0, 0.25, -0.5, //
+                1.0, 1.0
+            ]
+        );
+        let b = batch_from_rows(rec.crops.clone(), &rec.floats, 1, Some(n), true).unwrap();
+        assert_eq!(b.extras.dims(), &[1, n, 9]);
+        let plain = AgentObservation {
+            missed: Vec::new(),
+            ..o.clone()
+        };
+        let rec = record_from_agent(&plain, n, false).unwrap();
+        assert_eq!(attention_layout(n, false).floats, rec.floats.len());
+        assert_eq!(rec.floats.len(), 2 * 7);
+        assert!(record_from_agent(&o, n, false).is_err());
+        assert!(record_from_agent(&plain, n, true).is_err());
     }
 }

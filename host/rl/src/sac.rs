@@ -320,6 +320,7 @@ impl Sac {
         let spec = match cfg.policy {
             PolicyKind::Attention { objects } => EncoderSpec::Attention {
                 objects,
+                extras: cfg.extras(),
                 final_pool: cfg.final_pool,
             },
             PolicyKind::Mlp { obs_dim } => EncoderSpec::Flat { dim: obs_dim },
@@ -412,7 +413,7 @@ impl Sac {
 
     fn layout_of(cfg: &SacConfig) -> ObsLayout {
         match cfg.policy {
-            PolicyKind::Attention { objects } => obs::attention_layout(objects),
+            PolicyKind::Attention { objects } => obs::attention_layout(objects, cfg.miss_memory),
             PolicyKind::Mlp { obs_dim } => ObsLayout {
                 crop_bytes: 0,
                 floats: obs_dim,
@@ -487,7 +488,7 @@ impl Sac {
 
     fn record_of_agent(&self, o: &AgentObservation) -> Result<ObsRecord, RlError> {
         match self.objects() {
-            Some(n) => obs::record_from_agent(o, n),
+            Some(n) => obs::record_from_agent(o, n, self.cfg.miss_memory),
             None => Err(RlError::Input(
                 "object-centric observation given to an MLP-policy learner".into(),
             )),
@@ -497,7 +498,13 @@ impl Sac {
     /// One stored-form observation as a batch of one, and the actor's head
     /// on it in evaluation mode.
     fn actor_head_eval(&mut self, rec: &ObsRecord) -> Result<(ObsBatch, ActorTape), RlError> {
-        let batch = obs::batch_from_rows(rec.crops.clone(), &rec.floats, 1, self.objects())?;
+        let batch = obs::batch_from_rows(
+            rec.crops.clone(),
+            &rec.floats,
+            1,
+            self.objects(),
+            self.cfg.miss_memory,
+        )?;
         let f = if self.cfg.shared_encoder {
             self.critic.features(&batch, Mode::Eval)?
         } else {
@@ -682,9 +689,9 @@ impl Sac {
         let Sample {
             n,
             mut obs_crops,
-            obs_floats,
+            mut obs_floats,
             mut next_crops,
-            next_floats,
+            mut next_floats,
             mut actions,
             rewards,
             dones,
@@ -692,7 +699,7 @@ impl Sac {
         if self.cfg.rotation_augment {
             // The turns come from the sampling stream, which checkpoints
             // keep, so a resumed run draws the same turns.
-            augment::rotate_rows(
+            let turns = augment::rotate_rows(
                 &mut obs_crops,
                 &mut next_crops,
                 &mut actions,
@@ -700,10 +707,19 @@ impl Sac {
                 a,
                 &mut self.rng_sample,
             );
+            // The miss memory's residuals are residuals too: they turn with
+            // the row (drawing nothing more, so the turns stay as they were).
+            if self.cfg.miss_memory
+                && let Some(objects) = self.objects()
+            {
+                augment::rotate_missed(&mut obs_floats, &turns, objects);
+                augment::rotate_missed(&mut next_floats, &turns, objects);
+            }
         }
         let objects = self.objects();
-        let obs = obs::batch_from_rows(obs_crops, &obs_floats, n, objects)?;
-        let next = obs::batch_from_rows(next_crops, &next_floats, n, objects)?;
+        let mm = self.cfg.miss_memory;
+        let obs = obs::batch_from_rows(obs_crops, &obs_floats, n, objects, mm)?;
+        let next = obs::batch_from_rows(next_crops, &next_floats, n, objects, mm)?;
         let inv_n = 1.0 / n as f32;
 
         // The four encoder forwards of this step do not depend on each other
@@ -848,6 +864,7 @@ impl Sac {
                 &next_floats,
                 n,
                 objects,
+                mm,
                 self.cfg.pick_hold_label,
             );
             let rows = labels.iter().flatten().count();
@@ -1006,10 +1023,16 @@ impl Sac {
     pub fn td_breakdown(&self, n: usize, rng: &mut ChaCha8Rng) -> Result<TdBreakdown, RlError> {
         let a = self.cfg.action_dim;
         let sample = self.buffer.sample(n, rng)?;
-        let objects = self.objects();
-        let obs = obs::batch_from_rows(sample.obs_crops.clone(), &sample.obs_floats, n, objects)?;
-        let next =
-            obs::batch_from_rows(sample.next_crops.clone(), &sample.next_floats, n, objects)?;
+        let (objects, mm) = (self.objects(), self.cfg.miss_memory);
+        let obs =
+            obs::batch_from_rows(sample.obs_crops.clone(), &sample.obs_floats, n, objects, mm)?;
+        let next = obs::batch_from_rows(
+            sample.next_crops.clone(),
+            &sample.next_floats,
+            n,
+            objects,
+            mm,
+        )?;
         let (f_next, _) = if self.cfg.shared_encoder {
             self.critic.features_stats(&next, Mode::TrainNoGrad)?
         } else {

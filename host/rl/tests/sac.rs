@@ -322,11 +322,32 @@ fn attention_cfg() -> SacConfig {
     }
 }
 
+/// `o` with a miss memory over its 6 slots: object `i % 6` missed at a
+/// residual that depends on `i` (a function of `i` alone, so that the
+/// random stream of the observations is the same with and without it).
+fn with_memory(
+    mut o: explorllm_api::AgentObservation,
+    i: usize,
+) -> explorllm_api::AgentObservation {
+    o.missed = vec![0.0; 18];
+    let slot = i % 6;
+    let x = (i % 7) as f32 / 3.5 - 1.0;
+    o.missed[3 * slot..3 * slot + 3].copy_from_slice(&[1.0, x, -0.5 * x]);
+    o
+}
+
 fn fill_attention(sac: &mut Sac, n: usize, seed: u64) -> Result<()> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let memory = sac.config().miss_memory;
     let mut o = random_observation(&mut rng, 6);
+    if memory {
+        o = with_memory(o, n);
+    }
     for i in 0..n {
-        let next = random_observation(&mut rng, 6);
+        let mut next = random_observation(&mut rng, 6);
+        if memory {
+            next = with_memory(next, i);
+        }
         sac.observe(&Transition {
             observation: o.clone(),
             action: (0..ACTION_DIM)
@@ -338,7 +359,12 @@ fn fill_attention(sac: &mut Sac, n: usize, seed: u64) -> Result<()> {
             truncated: false,
         })?;
         o = if i % 5 == 4 {
-            random_observation(&mut rng, 6)
+            let fresh = random_observation(&mut rng, 6);
+            if memory {
+                with_memory(fresh, i + 1)
+            } else {
+                fresh
+            }
         } else {
             next
         };
@@ -385,7 +411,100 @@ fn resume_from_checkpoint_equals_an_uninterrupted_run() -> Result<()> {
     resume_equals_uninterrupted(SacConfig {
         pick_hold_coef: 1.0,
         ..attention_cfg()
+    })?;
+    // The miss memory, with the turns and the hold head that read its rows.
+    resume_equals_uninterrupted(SacConfig {
+        miss_memory: true,
+        rotation_augment: true,
+        pick_hold_coef: 0.1,
+        ..attention_cfg()
     })
+}
+
+/// `miss_memory`: tokens of 21 values (the attention's and fc2/fc3's sizes
+/// grow with them), the memory reaches the actor, the learner updates from
+/// observations that carry it (also with turned minibatches and the hold
+/// head), and an observation whose memory does not match the learner is
+/// refused with the option to set. Off, it stays out of the manifest.
+#[test]
+fn miss_memory_widens_the_tokens_acts_learns_and_refuses_mismatches() -> Result<()> {
+    let cfg = SacConfig {
+        miss_memory: true,
+        ..attention_cfg()
+    };
+    let mut sac = Sac::new(cfg.clone(), 3)?;
+    let mut plain = Sac::new(attention_cfg(), 3)?;
+    // Per encoder (one in the actor, one the twin Q heads share): q, k, v
+    // (no bias) and o (bias) of t × t; fc2 of 6t × 6t with bias; fc3 of
+    // 6t → 32 with bias. t = 18 plain, 21 with the memory.
+    let enc = |t: usize| 4 * t * t + t + 36 * t * t + 6 * t + 6 * t * 32;
+    let grown = enc(21) - enc(18);
+    let (a0, c0) = plain.num_parameters();
+    let (a1, c1) = sac.num_parameters();
+    assert_eq!((a1 - a0, c1 - c0), (grown, grown));
+
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let bare = random_observation(&mut rng, 6);
+    let obs = with_memory(bare.clone(), 2);
+    let mode = sac.act(&obs, true)?;
+    assert_eq!(mode.len(), ACTION_DIM);
+    assert!(
+        mode.iter().all(|v| v.is_finite() && v.abs() <= 1.0),
+        "{mode:?}"
+    );
+    let mut other = obs.clone();
+    other.missed[7] = -other.missed[7] + 0.5;
+    assert_ne!(
+        sac.act(&other, true)?,
+        mode,
+        "the memory does not reach the actor"
+    );
+
+    for c in [
+        cfg.clone(),
+        SacConfig {
+            rotation_augment: true,
+            pick_hold_coef: 0.1,
+            ..cfg.clone()
+        },
+    ] {
+        let mut s = Sac::new(c, 4)?;
+        fill_attention(&mut s, 20, 1)?;
+        let m = s.train(2)?;
+        assert!(
+            !m.is_empty() && m.iter().all(|m| m.value.is_finite()),
+            "{m:?}"
+        );
+        assert_eq!(s.updates(), 2);
+    }
+
+    let e = sac.act(&bare, true).unwrap_err().to_string();
+    assert!(
+        e.contains("[perception.settings] miss_memory = true"),
+        "{e}"
+    );
+    let e = plain.act(&obs, true).unwrap_err().to_string();
+    assert!(
+        e.contains("miss_memory = true") && e.contains("[algorithm.settings]"),
+        "{e}"
+    );
+    let mut short = obs.clone();
+    short.missed.pop();
+    let e = sac.act(&short, true).unwrap_err().to_string();
+    assert!(e.contains("missed has 17 values, expected 18"), "{e}");
+
+    let mlp = SacConfig {
+        policy: PolicyKind::Mlp { obs_dim: 4 },
+        action_dim: 2,
+        miss_memory: true,
+        ..SacConfig::default()
+    };
+    let e = mlp.validate().unwrap_err();
+    assert!(e.contains("miss_memory") && e.contains("attention"), "{e}");
+    let toml = toml::to_string(&SacConfig::default())?;
+    assert!(!toml.contains("miss_memory"), "{toml}");
+    assert!(toml::to_string(&cfg)?.contains("miss_memory = true"));
+    Ok(())
 }
 
 /// `rotation_augment` changes what an update sees (same seed, same data,
@@ -649,7 +768,10 @@ fn resume_equals_uninterrupted(cfg: SacConfig) -> Result<()> {
 
     // Uninterrupted: more data, more updates, an action.
     let mut rng = ChaCha8Rng::seed_from_u64(99);
-    let probe = random_observation(&mut rng, 6);
+    let mut probe = random_observation(&mut rng, 6);
+    if cfg.miss_memory {
+        probe = with_memory(probe, 3);
+    }
     let go_on = |s: &mut Sac| -> Result<RunTail> {
         fill_attention(s, 6, 2)?;
         let m = s.train(2)?;
@@ -727,20 +849,20 @@ fn corrupt_or_mismatched_checkpoints_are_refused_clearly() -> Result<()> {
 
 #[test]
 fn replay_buffer_stores_a_transition_in_under_20_kb() -> Result<()> {
-    let layout = attention_layout(6);
+    let layout = attention_layout(6, false);
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     for (episode_len, limit) in [
         (usize::MAX, 20 * 1024),
         (10, 2 * 1024 * 1024 * 1024 / 100_000),
     ] {
         let mut buf = ReplayBuffer::new(layout, ACTION_DIM, 500);
-        let mut o = record_from_agent(&random_observation(&mut rng, 6), 6)?;
+        let mut o = record_from_agent(&random_observation(&mut rng, 6), 6, false)?;
         for i in 0..500 {
-            let next = record_from_agent(&random_observation(&mut rng, 6), 6)?;
+            let next = record_from_agent(&random_observation(&mut rng, 6), 6, false)?;
             let end = (i + 1) % episode_len == 0;
             buf.push(&o, &[0.0; ACTION_DIM], 0.0, &next, end)?;
             o = if end {
-                record_from_agent(&random_observation(&mut rng, 6), 6)?
+                record_from_agent(&random_observation(&mut rng, 6), 6, false)?
             } else {
                 next
             };
