@@ -455,7 +455,12 @@ pub struct ExperimentConfig {
     pub detector: PluginSection,
     /// The observation builder and action mapping (`builtin:` only; default
     /// `builtin:default`, whose settings table is
-    /// `explorllm_perception::ObservationSettings`: `crop_scale`).
+    /// `explorllm_perception::ObservationSettings`: `crop_scale`, and
+    /// `miss_memory`, which puts the last missed pick of each object into
+    /// the learner's observation, filled by the environment: not the
+    /// paper's observation, and the built-in SAC must be told too, with
+    /// `[algorithm.settings] miss_memory = true`; [`ExperimentConfig::validate`]
+    /// refuses one without the other).
     #[serde(default = "default_perception")]
     pub perception: PluginSection,
     /// The exploration policy (LLM code, normally `wasm:`).
@@ -691,6 +696,40 @@ impl ExperimentConfig {
                  are all 0, so every label would be 0; use \"any\" or leave the key out"
                     .into(),
             ));
+        }
+        // The miss memory is written by the environment into the perception's
+        // observation and read by the learner: the built-in SAC refuses an
+        // observation whose memory does not match its own setting, so say so
+        // when the config loads, not at the first step.
+        let flag = |section: &PluginSection| {
+            section
+                .settings
+                .get("miss_memory")
+                .and_then(toml::Value::as_bool)
+                .unwrap_or(false)
+        };
+        if self.algorithm.plugin == PluginSpec::Builtin("sac".into()) {
+            match (flag(&self.perception), flag(&self.algorithm)) {
+                (true, false) => {
+                    return Err(bad(
+                        "algorithm.settings.miss_memory",
+                        "is not true but perception.settings.miss_memory is: the observations \
+                         carry the miss memory and a learner built without it refuses them; \
+                         set both to true, or remove both"
+                            .into(),
+                    ));
+                }
+                (false, true) => {
+                    return Err(bad(
+                        "perception.settings.miss_memory",
+                        "is not true but algorithm.settings.miss_memory is: the learner needs \
+                         the miss memory in its observations, which the environment fills only \
+                         with the perception's setting; set both to true, or remove both"
+                            .into(),
+                    ));
+                }
+                _ => {}
+            }
         }
         let e = &self.eval;
         if e.episodes == 0 || e.episodes > 100_000 {

@@ -229,3 +229,30 @@ fn the_instructed_hold_label_is_refused_on_the_long_horizon_task() {
         assert!(c.is_ok(), "{file} with {label}: {:?}", c.err());
     }
 }
+
+/// The miss memory is filled by the environment (`[perception.settings]`)
+/// and read by the built-in SAC (`[algorithm.settings]`): one without the
+/// other is refused when the config loads, naming the key to set.
+#[test]
+fn the_miss_memory_needs_the_perception_and_the_learner_together() {
+    let dir = explorllm_runtime::plugins_build::repo_root().join("examples");
+    let base = std::fs::read_to_string(
+        dir.join("sh-paper-research-crop2-resent-a001-hold01-instructed-missmem.toml"),
+    )
+    .unwrap();
+    let c = ExperimentConfig::parse(&base, Path::new("ok.toml")).unwrap();
+    assert_eq!(c.perception.settings["miss_memory"].as_bool(), Some(true));
+    assert_eq!(c.algorithm.settings["miss_memory"].as_bool(), Some(true));
+    let drop = |key_comment: &str| -> String {
+        base.lines()
+            .filter(|l| !(l.starts_with("miss_memory") && l.contains(key_comment)))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    let (path, msg) = error_of(&drop("set with [perception.settings]"));
+    assert_one_line(&msg, &path, "algorithm.settings.miss_memory");
+    assert!(msg.contains("set both"), "{msg}");
+    let (path, msg) = error_of(&drop("the last missed pick"));
+    assert_one_line(&msg, &path, "perception.settings.miss_memory");
+    assert!(msg.contains("set both"), "{msg}");
+}

@@ -17,8 +17,8 @@ use crate::error::PerceptionError;
 /// 112 × 112 image pixels, half the 224-pixel frame.
 pub const MAX_CROP_SCALE: u32 = 4;
 
-/// How the learner's crops are cut: the `[perception.settings]` table of an
-/// experiment config.
+/// How the learner's observation is built: the `[perception.settings]`
+/// table of an experiment config.
 ///
 /// The exploration policy's crops are not affected: they stay
 /// [`CROP_SIZE`]² image pixels, as the WIT contract's `affordance-map`
@@ -33,11 +33,23 @@ pub struct ObservationSettings {
     /// before it cuts its 28 × 28 crops, which is `crop_scale = 2`: a crop then
     /// shows a whole 10 cm letter (about 37 px) instead of its middle.
     pub crop_scale: u32,
+    /// `miss_memory`: the observation carries the miss memory
+    /// ([`AgentObservation::missed`], `NUM_OBJECTS × 3` values) instead of
+    /// leaving it empty (default false: the paper's observation). One frame
+    /// does not say which pick missed, so [`build_observation_with`] writes
+    /// zeros and the host's environment, which sees the actions and whether
+    /// they attached, fills them in. Not the paper's observation; a learner
+    /// must be built for it (`[algorithm.settings] miss_memory = true` for
+    /// the built-in SAC).
+    pub miss_memory: bool,
 }
 
 impl Default for ObservationSettings {
     fn default() -> Self {
-        ObservationSettings { crop_scale: 1 }
+        ObservationSettings {
+            crop_scale: 1,
+            miss_memory: false,
+        }
     }
 }
 
@@ -246,7 +258,11 @@ pub fn build_observation_with(
         goal: vec![0.0; n * 2],
         index: vec![0.0; n],
         present: vec![0.0; n],
-        missed: Vec::new(),
+        missed: if settings.miss_memory {
+            vec![0.0; n * 3]
+        } else {
+            Vec::new()
+        },
     };
     let (w, h) = (obs.image.width as f32, obs.image.height as f32);
     let mut out = Perceived {
@@ -536,6 +552,28 @@ mod tests {
             ObservationSettings::from_toml("").unwrap(),
             ObservationSettings::default()
         );
+    }
+
+    /// The miss memory is off by default (an empty field: the paper's
+    /// observation) and, on, a zeroed slot of three values per object that
+    /// the environment fills; nothing else changes.
+    #[test]
+    fn the_miss_memory_setting_adds_zeroed_slots_and_nothing_else() {
+        let obs = SimObservation {
+            image: frame(),
+            objects: vec![truth("blue letter O", ObjectKind::Letter)],
+            ..Default::default()
+        };
+        let dets = [det("blue letter O", 20.5, 15.5, 1.0)];
+        let off = build_observation(&obs, &dets, Goal::default()).unwrap();
+        assert!(off.agent.missed.is_empty());
+        let settings = ObservationSettings::from_toml("miss_memory = true").unwrap();
+        assert!(settings.miss_memory && settings.crop_scale == 1);
+        let on = build_observation_with(&obs, &dets, Goal::default(), &settings).unwrap();
+        assert_eq!(on.agent.missed, vec![0.0; NUM_OBJECTS * 3]);
+        let mut same = on.clone();
+        same.agent.missed.clear();
+        assert_eq!(same, off);
     }
 
     #[test]
