@@ -310,7 +310,7 @@ mod tests {
         ObjectTruth {
             label: label.into(),
             kind,
-            name: words.last().unwrap_or_default().to_string(),
+            name: words.next_back().unwrap_or_default().to_string(),
             color,
             centre: Point { x, y },
             bbox: BBox {
