@@ -1077,3 +1077,27 @@ fn td_breakdown_takes_the_bellman_error_apart_without_changing_the_learner() -> 
     }
     Ok(())
 }
+
+/// A checkpoint written before the miss memory existed (the kept SH
+/// agent, an `explorllm export`) loads as a learner without it, writes
+/// itself back byte for byte (the new key stays out of its manifest), acts
+/// on the paper's observation and refuses one that carries the memory.
+#[test]
+fn a_checkpoint_from_before_the_miss_memory_loads_and_writes_back_unchanged() -> Result<()> {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../docs/results/sh-research/hold01-instructed-seed1/agent/learner.bin");
+    let bytes = std::fs::read(&path)?;
+    let mut sac = checkpoint::from_bytes(&bytes)?;
+    assert!(!sac.config().miss_memory);
+    assert!(
+        checkpoint::to_bytes(&sac)? == bytes,
+        "written back differently"
+    );
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let o = random_observation(&mut rng, 6);
+    let a = sac.act(&o, true)?;
+    assert_eq!(a.len(), ACTION_DIM);
+    let e = sac.act(&with_memory(o, 1), true).unwrap_err().to_string();
+    assert!(e.contains("miss_memory = true"), "{e}");
+    Ok(())
+}
