@@ -1,0 +1,110 @@
+//! A tiny training run with the miss memory on (`[perception.settings]` and
+//! `[algorithm.settings] miss_memory = true`; not the paper's observation):
+//! `examples/sh-quick.toml` as plain SAC (ε = 0, so no exploration policy
+//! is needed) on the rapier3d simulator with a budget cut to seconds. It
+//! checks the plumbing, not learning: the run finishes, its agent's learner
+//! was built with the memory, and `explorllm eval` of it runs.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn repo() -> PathBuf {
+    explorllm_runtime::plugins_build::repo_root()
+}
+
+fn explorllm(args: &[&str]) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_explorllm"))
+        .args(args)
+        .current_dir(repo())
+        .output()
+        .expect("the explorllm binary runs");
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "explorllm {args:?} failed ({}):\n{stdout}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
+/// Sets `key` in the table at the dotted `path`, creating tables on the way.
+fn set_key(cfg: &mut toml::Table, path: &str, key: &str, v: toml::Value) {
+    let mut t = cfg;
+    for part in path.split('.') {
+        t = t
+            .entry(part)
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            .as_table_mut()
+            .unwrap_or_else(|| panic!("{part} of {path} is not a table"));
+    }
+    t.insert(key.into(), v);
+}
+
+#[test]
+fn a_quick_run_with_the_miss_memory_trains_and_evaluates() {
+    let text = std::fs::read_to_string(repo().join("examples/sh-quick.toml")).unwrap();
+    let mut cfg: toml::Table = text.parse().unwrap();
+    use toml::Value::{Array, Boolean, Float, Integer, String as S};
+    let mut set = |path: &str, key: &str, v: toml::Value| set_key(&mut cfg, path, key, v);
+    set("train", "total_steps", Integer(60));
+    set("train", "warmup_steps", Integer(0));
+    set("train", "epsilon", Float(0.0));
+    set("train", "learning_starts", Integer(20));
+    set("train", "log_every", Integer(30));
+    set("train", "checkpoint_every", Integer(60));
+    set("eval", "every", Integer(0));
+    set("eval", "episodes", Integer(2));
+    set("eval", "inits", Array(vec![S("no".into())]));
+    set("algorithm.settings", "buffer_size", Integer(60));
+    set("algorithm.settings", "batch_size", Integer(8));
+    set("algorithm.settings", "learning_starts", Integer(20));
+    set("algorithm.settings", "miss_memory", Boolean(true));
+    set("perception", "plugin", S("builtin:default".into()));
+    set("perception.settings", "miss_memory", Boolean(true));
+
+    let tmp = tempfile::tempdir().unwrap();
+    let config = tmp.path().join("missmem.toml");
+    std::fs::write(&config, toml::to_string(&cfg).unwrap()).unwrap();
+    let run = tmp.path().join("run");
+    let (config_s, run_s) = (config.to_str().unwrap(), run.to_str().unwrap());
+    explorllm(&["train", config_s, "--out", run_s, "--quiet"]);
+    for f in [
+        "metrics.csv",
+        "episodes.csv",
+        "done.json",
+        "agent/export.json",
+    ] {
+        assert!(run.join(f).is_file(), "the run has no {f}");
+    }
+    let done: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("done.json")).unwrap()).unwrap();
+    assert_eq!(done["updates"], 40, "{done}");
+    let bytes = std::fs::read(run.join("agent/learner.bin")).unwrap();
+    let sac = explorllm_rl::checkpoint::from_bytes(&bytes).unwrap();
+    assert!(sac.config().miss_memory, "the learner has no miss memory");
+
+    let line = explorllm(&["eval", run_s, "--episodes", "2", "--json"]);
+    let last: serde_json::Value = serde_json::from_str(line.lines().last().unwrap()).unwrap();
+    assert_eq!(last["episodes"], 2);
+    assert_eq!(last["train_step"], 60);
+
+    // The perception's setting alone is refused before anything runs.
+    cfg["algorithm"]["settings"]
+        .as_table_mut()
+        .unwrap()
+        .remove("miss_memory");
+    std::fs::write(&config, toml::to_string(&cfg).unwrap()).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_explorllm"))
+        .args(["train", config_s, "--out"])
+        .arg(tmp.path().join("refused"))
+        .current_dir(repo())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "a half-set miss memory was accepted");
+    assert!(
+        stderr.contains("algorithm.settings.miss_memory"),
+        "{stderr}"
+    );
+}
