@@ -430,7 +430,9 @@ pub struct AgentObservation {
     /// when the last pick aimed at this object in the current scene did not
     /// attach and 0 otherwise, and `x`, `y` are that pick's residual in the
     /// action's `[-1, 1]` units (0 when `missed` is 0). Every slot is
-    /// cleared when a pick attaches, when a place is executed and at reset.
+    /// cleared when a pick attaches, when a held letter is placed and at
+    /// reset; a wrong primitive (a pick while holding, a place with an empty
+    /// cup) leaves the memory as it is, as it leaves the scene.
     /// Why: a failed suction leaves the scene, and so the rest of the
     /// observation, unchanged, and a deterministic actor then repeats the
     /// missed pick; with the memory it can learn to try elsewhere. Set by

@@ -4,8 +4,8 @@
 //! The environment also keeps the miss memory of
 //! [`AgentObservation::missed`](explorllm_api::AgentObservation::missed)
 //! (not the paper's observation): per object slot the residual of the last
-//! pick aimed at it that did not attach, forgotten for every slot when a
-//! pick attaches, when a place is executed and at reset. It is written into
+//! suction attempt aimed at it that did not attach, forgotten for every
+//! slot when a pick attaches, when a held letter is placed and at reset. It is written into
 //! the observation when the perception gives the observation a `missed`
 //! field (`[perception.settings] miss_memory = true`); otherwise that field
 //! stays empty and the observation is the paper's.
@@ -146,11 +146,17 @@ impl Env {
         }
     }
 
-    /// Updates the miss memory after step `s`: a pick that did not attach
-    /// remembers its residual for the object it was aimed at; an attached
-    /// pick or any place forgets every slot.
+    /// Updates the miss memory after step `s` (called while `self.obs` is
+    /// still the observation the step acted on): a suction attempt (a pick
+    /// with an empty cup) that did not attach remembers its residual for the
+    /// object it was aimed at; an attached pick or a place of a held letter
+    /// forgets every slot. A wrong primitive (a pick while holding, a place
+    /// with an empty cup) changes nothing in the scene and nothing here.
     fn remember(&mut self, s: &EnvStep) {
+        let holding = self.obs.holding.is_some();
         match s.decoded.primitive {
+            Primitive::Pick if holding => {}
+            Primitive::Place if !holding => {}
             Primitive::Pick if !s.result.info.attached => {
                 let slot = s.decoded.object as usize;
                 if self.missed.len() <= slot {
@@ -469,7 +475,7 @@ mod tests {
     }
 
     #[test]
-    fn a_missed_pick_is_remembered_until_a_pick_attaches_or_a_place() {
+    fn a_missed_pick_is_remembered_until_a_pick_attaches_or_a_held_letter_is_placed() {
         let none = [0.0; 3];
         let mut e = env(true, &[false, false, false, true, false]);
         assert_eq!(
@@ -501,15 +507,24 @@ mod tests {
                 .attached
         );
         assert_eq!(e.perceived().agent.missed, vec![0.0; 18]);
-        // A place forgets too, even after a new miss.
-        e.step(&act(true, 2, 0.0, 0.0)).unwrap();
-        e.step(&act(false, 1, 0.5, 0.5)).unwrap();
-        assert_eq!(memory(&e)[1], [1.0, 0.5, 0.5]);
-        e.step(&act(true, 2, 0.0, 0.0)).unwrap();
+        // A pick while holding is a wrong primitive, not a suction attempt:
+        // nothing is remembered.
+        assert!(
+            !e.step(&act(false, 1, 0.5, 0.5))
+                .unwrap()
+                .result
+                .info
+                .attached
+        );
         assert_eq!(e.perceived().agent.missed, vec![0.0; 18]);
-        // And so does a reset.
+        // A place of the held letter, then a new miss; a place with an
+        // empty cup changes nothing in the scene and keeps the memory.
+        e.step(&act(true, 2, 0.0, 0.0)).unwrap();
         e.step(&act(false, 1, 0.5, 0.5)).unwrap();
         assert_eq!(memory(&e)[1], [1.0, 0.5, 0.5]);
+        e.step(&act(true, 2, 0.0, 0.0)).unwrap();
+        assert_eq!(memory(&e)[1], [1.0, 0.5, 0.5]);
+        // A reset forgets.
         e.reset(2).unwrap();
         assert_eq!(e.perceived().agent.missed, vec![0.0; 18]);
     }
