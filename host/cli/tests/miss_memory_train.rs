@@ -5,28 +5,8 @@
 //! checks the plumbing, not learning: the run finishes, its agent's learner
 //! was built with the memory, and `explorllm eval` of it runs.
 
-use std::path::PathBuf;
-use std::process::Command;
-
-fn repo() -> PathBuf {
-    explorllm_runtime::plugins_build::repo_root()
-}
-
-fn explorllm(args: &[&str]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_explorllm"))
-        .args(args)
-        .current_dir(repo())
-        .output()
-        .expect("the explorllm binary runs");
-    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
-    assert!(
-        out.status.success(),
-        "explorllm {args:?} failed ({}):\n{stdout}\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
-    stdout
-}
+mod common;
+use common::{explorllm, output, repo};
 
 /// Sets `key` in the table at the dotted `path`, creating tables on the way.
 fn set_key(cfg: &mut toml::Table, path: &str, key: &str, v: toml::Value) {
@@ -95,12 +75,8 @@ fn a_quick_run_with_the_miss_memory_trains_and_evaluates() {
         .unwrap()
         .remove("miss_memory");
     std::fs::write(&config, toml::to_string(&cfg).unwrap()).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_explorllm"))
-        .args(["train", config_s, "--out"])
-        .arg(tmp.path().join("refused"))
-        .current_dir(repo())
-        .output()
-        .unwrap();
+    let refused_dir = tmp.path().join("refused");
+    let out = output(&["train", config_s, "--out", refused_dir.to_str().unwrap()]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "a half-set miss memory was accepted");
     assert!(

@@ -6,38 +6,9 @@
 //! detector. Nothing here is mocked; only the step budget is smaller.
 
 use std::path::PathBuf;
-use std::process::Command;
 
-fn repo() -> PathBuf {
-    explorllm_runtime::plugins_build::repo_root()
-}
-
-fn output(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_explorllm"))
-        .args(args)
-        .current_dir(repo())
-        .output()
-        .expect("the explorllm binary runs")
-}
-
-fn explorllm(args: &[&str]) -> String {
-    let out = output(args);
-    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
-    assert!(
-        out.status.success(),
-        "explorllm {args:?} failed ({}):\n{stdout}\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
-    stdout
-}
-
-/// The error output of a command that must fail.
-fn explorllm_refused(args: &[&str]) -> String {
-    let out = output(args);
-    assert!(!out.status.success(), "explorllm {args:?} was accepted");
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
+mod common;
+use common::{explorllm, explorllm_refused, last_json, repo};
 
 /// Copies the folder `from` to `to`, leaving out every entry `skip` names.
 fn copy_tree(
@@ -58,12 +29,6 @@ fn copy_tree(
             std::fs::copy(&p, &dst).unwrap();
         }
     }
-}
-
-/// The last line of a command's output, parsed as the JSON it must be.
-fn last_json(stdout: &str) -> serde_json::Value {
-    let line = stdout.lines().last().expect("some output");
-    serde_json::from_str(line).unwrap_or_else(|e| panic!("last line is not JSON ({e}): {line}"))
 }
 
 #[test]
