@@ -6,20 +6,7 @@
 //! was built with the memory, and `explorllm eval` of it runs.
 
 mod common;
-use common::{explorllm, output, repo};
-
-/// Sets `key` in the table at the dotted `path`, creating tables on the way.
-fn set_key(cfg: &mut toml::Table, path: &str, key: &str, v: toml::Value) {
-    let mut t = cfg;
-    for part in path.split('.') {
-        t = t
-            .entry(part)
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
-            .as_table_mut()
-            .unwrap_or_else(|| panic!("{part} of {path} is not a table"));
-    }
-    t.insert(key.into(), v);
-}
+use common::{explorllm, output, repo, set_key};
 
 #[test]
 fn a_quick_run_with_the_miss_memory_trains_and_evaluates() {
@@ -38,7 +25,6 @@ fn a_quick_run_with_the_miss_memory_trains_and_evaluates() {
     set("eval", "inits", Array(vec![S("no".into())]));
     set("algorithm.settings", "buffer_size", Integer(60));
     set("algorithm.settings", "batch_size", Integer(8));
-    set("algorithm.settings", "learning_starts", Integer(20));
     set("algorithm.settings", "miss_memory", Boolean(true));
     set("perception", "plugin", S("builtin:default".into()));
     set("perception.settings", "miss_memory", Boolean(true));
@@ -63,6 +49,9 @@ fn a_quick_run_with_the_miss_memory_trains_and_evaluates() {
     let bytes = std::fs::read(run.join("agent/learner.bin")).unwrap();
     let sac = explorllm_rl::checkpoint::from_bytes(&bytes).unwrap();
     assert!(sac.config().miss_memory, "the learner has no miss memory");
+    // Only `[train] learning_starts` is set: the built-in SAC takes it as
+    // its own (its default of 100 would have left this run without updates).
+    assert_eq!(sac.config().learning_starts, 20);
 
     let line = explorllm(&["eval", run_s, "--episodes", "2", "--json"]);
     let last: serde_json::Value = serde_json::from_str(line.lines().last().unwrap()).unwrap();

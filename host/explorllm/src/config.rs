@@ -284,7 +284,9 @@ pub struct TrainSection {
     pub epsilon: f64,
     /// Steps at the start with uniformly random actions before the learner
     /// acts (Stable-Baselines3's `learning_starts`, default 100). The learner
-    /// is updated only once this many transitions are stored.
+    /// is updated only once this many transitions are stored. The built-in
+    /// SAC takes this value as its own `learning_starts` (setting a different
+    /// one in `[algorithm.settings]` is refused).
     #[serde(default = "default_learning_starts")]
     pub learning_starts: u64,
     /// Gradient updates per environment step (SB3 SAC: `gradient_steps = 1`).
@@ -337,6 +339,15 @@ pub struct EvalSection {
     /// detector). When absent, the training detector is used.
     #[serde(default)]
     pub detector: Option<PluginSection>,
+    /// `[eval.sim_settings]`: simulator settings of every evaluation
+    /// (periodic, final, `explorllm eval`, `frames`, `qmap`), set over
+    /// `[sim.settings]` key by key; training does not see them. E.g.
+    /// `colour_jitter = 0.0`, so that a lighting jitter trained with (the
+    /// paper adds "noise to … image inputs, … including lighting
+    /// variations") is not in the scenes the agent is scored on. Empty (the
+    /// default): evaluations use `[sim.settings]`.
+    #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
+    pub sim_settings: toml::Table,
 }
 
 fn default_eval_every() -> u64 {
@@ -360,6 +371,7 @@ impl Default for EvalSection {
             episodes: default_final_episodes(),
             inits: default_final_inits(),
             detector: None,
+            sim_settings: toml::Table::new(),
         }
     }
 }
@@ -542,6 +554,16 @@ impl ExperimentConfig {
         })?;
         config.validate(path)?;
         Ok(config)
+    }
+
+    /// The config evaluations run with: `[eval.sim_settings]` set over
+    /// `[sim.settings]` key by key (the same config when it is empty).
+    pub fn for_evaluation(&self) -> ExperimentConfig {
+        let mut c = self.clone();
+        for (k, v) in &self.eval.sim_settings {
+            c.sim.settings.insert(k.clone(), v.clone());
+        }
+        c
     }
 
     /// Serialises to TOML (used to write a run's resolved config).
@@ -730,6 +752,23 @@ impl ExperimentConfig {
                 }
                 _ => {}
             }
+        }
+        // The built-in SAC gates its updates by its own `learning_starts`,
+        // which the trainer sets from `[train]`; a second, different value
+        // would silently move the first update.
+        if self.algorithm.plugin == PluginSpec::Builtin("sac".into())
+            && let Some(v) = self.algorithm.settings.get("learning_starts")
+            && v.as_integer() != Some(self.train.learning_starts as i64)
+        {
+            return Err(bad(
+                "algorithm.settings.learning_starts",
+                format!(
+                    "= {v} but train.learning_starts = {}: the built-in SAC takes its \
+                     learning_starts from [train]; remove the key from [algorithm.settings] \
+                     or give both the same value",
+                    self.train.learning_starts
+                ),
+            ));
         }
         let e = &self.eval;
         if e.episodes == 0 || e.episodes > 100_000 {

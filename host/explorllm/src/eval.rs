@@ -175,8 +175,9 @@ pub struct EvalReport {
     /// (`--critic-samples N`; not the paper's protocol).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub critic_samples: Option<u32>,
-    /// The `[sim.settings]` keys this evaluation set over the run's own
-    /// (`eval --sim-settings`); left out of the JSON line when empty.
+    /// The `[sim.settings]` keys this evaluation set over the run's own:
+    /// the run's `[eval.sim_settings]`, then `eval --sim-settings`; left
+    /// out of the JSON line when empty.
     #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
     pub sim_settings: toml::Table,
     /// How the picks went: first attempts against retries after a miss
@@ -736,7 +737,11 @@ pub fn eval_request(
         }
         EvalSource::Config(p) => (ExperimentConfig::load(p)?, p.to_path_buf(), None),
     };
+    // The run's own evaluation settings first, then this command's.
+    let own = std::mem::take(&mut config.eval.sim_settings);
+    override_sim_settings(&mut config, &own);
     override_sim_settings(&mut config, &req.sim_settings);
+    config.eval.sim_settings = own;
     let detector = match req.detector {
         DetectorChoice::Gt => config.detector.clone(),
         DetectorChoice::Pixel => config.eval.detector.clone().ok_or_else(|| {
@@ -886,7 +891,9 @@ pub fn eval_request(
     }
     rep.critic_grid = req.critic_grid;
     rep.critic_samples = req.critic_samples;
-    rep.sim_settings = req.sim_settings.clone();
+    let mut set = config.eval.sim_settings.clone();
+    set.extend(req.sim_settings.clone());
+    rep.sim_settings = set;
     Ok(rep)
 }
 

@@ -292,6 +292,8 @@ pub fn render_from_config(
     scale: u32,
     out: &Path,
 ) -> Result<Vec<RenderedStep>> {
+    // Evaluation scenes: `[eval.sim_settings]` over the simulator's.
+    let config = &config.for_evaluation();
     let mut task = config.task.train_task();
     task.max_steps = config.task.eval_steps(config.task.task);
     let detector = config

@@ -19,6 +19,9 @@ use crate::plugins::{Registry, RegistryError};
 pub enum Slot {
     /// `[sim]`.
     Sim,
+    /// `[sim]` with `[eval.sim_settings]` set over its settings: the
+    /// simulator of the periodic and final evaluations.
+    EvalSim,
     /// `[detector]`, the training detector.
     Detector,
     /// `[eval.detector]` (the training detector when the section is absent).
@@ -38,6 +41,7 @@ impl Slot {
     pub fn section(self) -> &'static str {
         match self {
             Slot::Sim => "[sim]",
+            Slot::EvalSim => "[eval.sim_settings]",
             Slot::Detector => "[detector]",
             Slot::EvalDetector => "[eval.detector]",
             Slot::Perception => "[perception]",
@@ -52,6 +56,9 @@ impl Slot {
 /// policy only when ε > 0 (plain SAC never calls it).
 pub fn training_slots(config: &ExperimentConfig) -> Vec<Slot> {
     let mut v = vec![Slot::Sim, Slot::Perception, Slot::Detector];
+    if !config.eval.sim_settings.is_empty() {
+        v.push(Slot::EvalSim);
+    }
     v.push(Slot::EvalDetector);
     if config.train.epsilon > 0.0 {
         v.push(Slot::Policy);
@@ -129,6 +136,20 @@ pub fn check(
                 registry
                     .sim(&config.sim.plugin, &settings(&config.sim, None))
                     .map_err(fail)?;
+            }
+            Slot::EvalSim => {
+                let c = config.for_evaluation();
+                registry
+                    .sim(&c.sim.plugin, &settings(&c.sim, None))
+                    .map_err(|e| match e {
+                        // The keys at fault are the evaluation's.
+                        RegistryError::Configure { .. } => ConfigError::Plugin {
+                            path: path.to_path_buf(),
+                            key: "[eval.sim_settings]".into(),
+                            error: e,
+                        },
+                        e => refusal(path, Slot::Sim.section(), e),
+                    })?;
             }
             Slot::Detector => {
                 registry
@@ -257,6 +278,23 @@ plugin = "builtin:toy-tabular"
             e.starts_with("config exp.toml: `[algorithm].settings`"),
             "{e}"
         );
+    }
+
+    /// Evaluation-only simulator settings are checked when training
+    /// starts, and a refused key names `[eval.sim_settings]`, not `[sim]`.
+    #[test]
+    fn refused_evaluation_sim_settings_name_their_own_key() {
+        let mut c = config("builtin:toy-tabletop", "");
+        c.eval.sim_settings.insert("speed".into(), 3.into());
+        assert!(training_slots(&c).contains(&Slot::EvalSim));
+        let e = refused(&c);
+        assert!(
+            e.starts_with("config exp.toml: `[eval.sim_settings]`"),
+            "{e}"
+        );
+        assert!(e.contains("speed"), "{e}");
+        c.eval.sim_settings.clear();
+        assert!(!training_slots(&c).contains(&Slot::EvalSim));
     }
 
     #[test]

@@ -480,14 +480,7 @@ pub fn trained_sac(
     what: &str,
 ) -> Result<explorllm_rl::Sac> {
     require_builtin_sac(config, what)?;
-    let seed = (config.train.seed & (i64::MAX as u64)) as i64;
-    let settings = if config.algorithm.settings.contains_key("seed") {
-        config.algorithm.settings_text(&[])
-    } else {
-        config
-            .algorithm
-            .settings_text(&[("seed", toml::Value::Integer(seed))])
-    };
+    let settings = crate::train::learner_settings(config);
     let mut sac = crate::builtins::sac_from_settings(&settings)
         .map_err(|e| Error::plugin(format!("builtin:sac ({what})"), e))?;
     explorllm_api::Algorithm::load_state(&mut sac, &c.learner)
@@ -501,7 +494,9 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
     crate::critic_select::check_grid(req.grid).map_err(|e| Error::Usage(format!("--{e}")))?;
     let dir = checkpoint::resolve(source)?;
     let c: checkpoint::Loaded<LoopState> = checkpoint::load(&dir)?;
-    let config = ExperimentConfig::parse(&c.config_toml, &dir.join(checkpoint::CONFIG_FILE))?;
+    // The scenes of an evaluation: `[eval.sim_settings]` over the simulator's.
+    let config = ExperimentConfig::parse(&c.config_toml, &dir.join(checkpoint::CONFIG_FILE))?
+        .for_evaluation();
     let mut sac = trained_sac(&config, &c, "qmap")?;
     let detector: PluginSection = match req.detector {
         DetectorChoice::Gt => config.detector.clone(),

@@ -35,6 +35,7 @@ use crate::error::{Error, Result};
 use crate::eval::{Actors, EvalReport, EvalSpec, Method, evaluate};
 use crate::explore::{ActionSource, ExploreCounts, Schedule, exploration_action, random_action};
 use crate::logs::CsvLog;
+use crate::plugins::PluginSpec;
 use crate::plugins::Registry;
 use crate::rng::{SavedRng, derive_seed, stream};
 use crate::tfevents::EventWriter;
@@ -236,18 +237,37 @@ pub fn build_env(
     Ok(Env::new(sim, first, factory, perception, task))
 }
 
-/// Creates the learner; `seed` is set in its settings unless they give one.
+/// Creates the learner from [`learner_settings`].
 pub fn build_learner(config: &ExperimentConfig, registry: &Registry) -> Result<Box<dyn Algorithm>> {
     let a = &config.algorithm;
-    let extra: Vec<(&str, toml::Value)> = if a.settings.contains_key("seed") {
-        vec![]
-    } else {
-        vec![(
+    Ok(registry.algorithm(&a.plugin, &learner_settings(config))?)
+}
+
+/// The settings text the learner is configured with: `[algorithm.settings]`,
+/// plus `seed` (the run's) unless they give one. The built-in SAC also gets
+/// `[train] learning_starts` as its own `learning_starts` unless its settings
+/// give one (validation refuses one that differs): its schedule gates
+/// updates by that key too, so without it a `[train] learning_starts` below
+/// SAC's default of 100 would leave the first steps without updates and
+/// without saying why. Every command that rebuilds a run's learner uses this,
+/// so that the rebuilt configuration matches its checkpoints.
+pub fn learner_settings(config: &ExperimentConfig) -> String {
+    let a = &config.algorithm;
+    let mut extra: Vec<(&str, toml::Value)> = Vec::new();
+    if !a.settings.contains_key("seed") {
+        extra.push((
             "seed",
             toml::Value::Integer((config.train.seed & (i64::MAX as u64)) as i64),
-        )]
-    };
-    Ok(registry.algorithm(&a.plugin, &a.settings_text(&extra))?)
+        ));
+    }
+    if a.plugin == PluginSpec::Builtin("sac".into()) && !a.settings.contains_key("learning_starts")
+    {
+        extra.push((
+            "learning_starts",
+            toml::Value::Integer((config.train.learning_starts & (i64::MAX as u64)) as i64),
+        ));
+    }
+    a.settings_text(&extra)
 }
 
 fn mean(v: &[f64]) -> f64 {
@@ -499,6 +519,9 @@ pub fn train(
     } else {
         None
     };
+    // Periodic and final evaluations see `[eval.sim_settings]` over the
+    // simulator's settings; training does not.
+    let eval_config = config.for_evaluation();
     let eval_detector = config
         .eval
         .detector
@@ -747,7 +770,7 @@ pub fn train(
             }
             if eval_env.is_none() {
                 eval_env = Some(build_env(
-                    config,
+                    &eval_config,
                     registry,
                     config.task.train_task(),
                     &eval_detector,
@@ -892,7 +915,7 @@ pub fn train(
     let e = match eval_env.as_mut() {
         Some(e) => e,
         None => eval_env.insert(build_env(
-            config,
+            &eval_config,
             registry,
             config.task.train_task(),
             &eval_detector,
@@ -923,6 +946,7 @@ pub fn train(
         rep.train_step = Some(state.step);
         rep.epsilon = Some(config.train.epsilon);
         rep.train_seed = Some(config.train.seed);
+        rep.sim_settings = config.eval.sim_settings.clone();
         obs.message(&format!(
             "final evaluation {}-{}: success {:.2}, low-level errors {:.2} over {} episodes",
             rep.task.to_uppercase(),

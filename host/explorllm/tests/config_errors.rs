@@ -256,3 +256,27 @@ fn the_miss_memory_needs_the_perception_and_the_learner_together() {
     assert_one_line(&msg, &path, "perception.settings.miss_memory");
     assert!(msg.contains("set both"), "{msg}");
 }
+
+/// The built-in SAC takes its `learning_starts` from `[train]`; a second,
+/// different value in `[algorithm.settings]` is refused by name, and the
+/// same value is accepted.
+#[test]
+fn a_second_learning_starts_for_the_builtin_sac_must_agree_with_train() {
+    let dir = explorllm_runtime::plugins_build::repo_root().join("examples");
+    let base = std::fs::read_to_string(dir.join("sh-quick.toml")).unwrap();
+    assert!(
+        base.contains("plugin = \"builtin:sac\""),
+        "sh-quick uses the built-in SAC"
+    );
+    let with = |v: u64| {
+        base.replace(
+            "[algorithm.settings]",
+            &format!("[algorithm.settings]\nlearning_starts = {v}"),
+        )
+    };
+    assert!(with(100).contains("learning_starts = 100\n"));
+    let (path, msg) = error_of(&with(40));
+    assert_one_line(&msg, &path, "algorithm.settings.learning_starts");
+    assert!(msg.contains("train.learning_starts = 100"), "{msg}");
+    ExperimentConfig::parse(&with(100), Path::new("ok.toml")).expect("the same value is accepted");
+}

@@ -66,7 +66,8 @@ pub struct SacConfig {
     /// Replay buffer capacity in transitions (paper: the run length; SB3: 1e6).
     pub buffer_size: usize,
     /// Environment steps before learning starts; until then `act` samples
-    /// uniformly (SB3 default 100).
+    /// uniformly (SB3 default 100). `explorllm train` sets it from the
+    /// experiment's `[train] learning_starts`.
     pub learning_starts: usize,
     /// Minibatch size (paper authors and SB3: 256).
     pub batch_size: usize,

@@ -44,3 +44,16 @@ pub fn last_json(stdout: &str) -> serde_json::Value {
     let line = stdout.lines().last().expect("some output");
     serde_json::from_str(line).unwrap_or_else(|e| panic!("last line is not JSON ({e}): {line}"))
 }
+
+/// Sets `key` in the table at the dotted `path`, creating tables on the way.
+pub fn set_key(cfg: &mut toml::Table, path: &str, key: &str, v: toml::Value) {
+    let mut t = cfg;
+    for part in path.split('.') {
+        t = t
+            .entry(part)
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            .as_table_mut()
+            .unwrap_or_else(|| panic!("{part} of {path} is not a table"));
+    }
+    t.insert(key.into(), v);
+}
