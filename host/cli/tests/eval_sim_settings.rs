@@ -8,25 +8,13 @@
 //! know is refused before training, naming `[eval.sim_settings]`.
 
 mod common;
-use common::{explorllm, explorllm_refused, last_json, repo, set_key};
+use common::{explorllm, explorllm_refused, last_json, set_key, tiny_sh_quick};
 
 #[test]
 fn a_run_trains_with_a_jitter_and_evaluates_without_it() {
-    let text = std::fs::read_to_string(repo().join("examples/sh-quick.toml")).unwrap();
-    let mut cfg: toml::Table = text.parse().unwrap();
-    use toml::Value::{Array, Float, Integer, String as S};
+    let mut cfg = tiny_sh_quick(40);
+    use toml::Value::Float;
     let mut set = |path: &str, key: &str, v: toml::Value| set_key(&mut cfg, path, key, v);
-    set("train", "total_steps", Integer(40));
-    set("train", "warmup_steps", Integer(0));
-    set("train", "epsilon", Float(0.0));
-    set("train", "learning_starts", Integer(20));
-    set("train", "log_every", Integer(20));
-    set("train", "checkpoint_every", Integer(40));
-    set("eval", "every", Integer(0));
-    set("eval", "episodes", Integer(2));
-    set("eval", "inits", Array(vec![S("no".into())]));
-    set("algorithm.settings", "buffer_size", Integer(40));
-    set("algorithm.settings", "batch_size", Integer(8));
     set("sim.settings", "colour_jitter", Float(0.3));
     set("eval.sim_settings", "colour_jitter", Float(0.0));
 

@@ -6,25 +6,13 @@
 //! was built with the memory, and `explorllm eval` of it runs.
 
 mod common;
-use common::{explorllm, output, repo, set_key};
+use common::{explorllm, output, set_key, tiny_sh_quick};
 
 #[test]
 fn a_quick_run_with_the_miss_memory_trains_and_evaluates() {
-    let text = std::fs::read_to_string(repo().join("examples/sh-quick.toml")).unwrap();
-    let mut cfg: toml::Table = text.parse().unwrap();
-    use toml::Value::{Array, Boolean, Float, Integer, String as S};
+    let mut cfg = tiny_sh_quick(60);
+    use toml::Value::{Boolean, String as S};
     let mut set = |path: &str, key: &str, v: toml::Value| set_key(&mut cfg, path, key, v);
-    set("train", "total_steps", Integer(60));
-    set("train", "warmup_steps", Integer(0));
-    set("train", "epsilon", Float(0.0));
-    set("train", "learning_starts", Integer(20));
-    set("train", "log_every", Integer(30));
-    set("train", "checkpoint_every", Integer(60));
-    set("eval", "every", Integer(0));
-    set("eval", "episodes", Integer(2));
-    set("eval", "inits", Array(vec![S("no".into())]));
-    set("algorithm.settings", "buffer_size", Integer(60));
-    set("algorithm.settings", "batch_size", Integer(8));
     set("algorithm.settings", "miss_memory", Boolean(true));
     set("perception", "plugin", S("builtin:default".into()));
     set("perception.settings", "miss_memory", Boolean(true));

@@ -57,3 +57,27 @@ pub fn set_key(cfg: &mut toml::Table, path: &str, key: &str, v: toml::Value) {
     }
     t.insert(key.into(), v);
 }
+
+/// `examples/sh-quick.toml` cut to a plain-SAC run of `steps` steps on the
+/// rapier3d simulator (ε = 0, so no exploration policy is needed; no warm-up
+/// or periodic evaluation; updates from step 20 on minibatches of 8; one
+/// checkpoint at the end; a final evaluation of 2 NO episodes): seconds of
+/// training, for tests of plumbing rather than learning.
+pub fn tiny_sh_quick(steps: i64) -> toml::Table {
+    let text = std::fs::read_to_string(repo().join("examples/sh-quick.toml")).unwrap();
+    let mut cfg: toml::Table = text.parse().unwrap();
+    use toml::Value::{Array, Float, Integer, String as S};
+    let mut set = |path: &str, key: &str, v: toml::Value| set_key(&mut cfg, path, key, v);
+    set("train", "total_steps", Integer(steps));
+    set("train", "warmup_steps", Integer(0));
+    set("train", "epsilon", Float(0.0));
+    set("train", "learning_starts", Integer(20));
+    set("train", "log_every", Integer(steps / 2));
+    set("train", "checkpoint_every", Integer(steps));
+    set("eval", "every", Integer(0));
+    set("eval", "episodes", Integer(2));
+    set("eval", "inits", Array(vec![S("no".into())]));
+    set("algorithm.settings", "buffer_size", Integer(steps));
+    set("algorithm.settings", "batch_size", Integer(8));
+    cfg
+}
