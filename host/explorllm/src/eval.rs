@@ -727,7 +727,7 @@ pub fn eval_request(
     use crate::checkpoint;
     use crate::config::ExperimentConfig;
     use crate::train::{LoopState, build_env, build_learner, method_name};
-    let (mut config, config_path, loaded) = match source {
+    let (config, config_path, loaded) = match source {
         EvalSource::Checkpoint(p) => {
             let dir = checkpoint::resolve(p)?;
             let c: checkpoint::Loaded<LoopState> = checkpoint::load(&dir)?;
@@ -738,10 +738,8 @@ pub fn eval_request(
         EvalSource::Config(p) => (ExperimentConfig::load(p)?, p.to_path_buf(), None),
     };
     // The run's own evaluation settings first, then this command's.
-    let own = std::mem::take(&mut config.eval.sim_settings);
-    override_sim_settings(&mut config, &own);
+    let mut config = config.for_evaluation();
     override_sim_settings(&mut config, &req.sim_settings);
-    config.eval.sim_settings = own;
     let detector = match req.detector {
         DetectorChoice::Gt => config.detector.clone(),
         DetectorChoice::Pixel => config.eval.detector.clone().ok_or_else(|| {
