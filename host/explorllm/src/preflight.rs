@@ -102,21 +102,13 @@ fn refusal(path: &Path, section: &str, e: RegistryError) -> ConfigError {
 }
 
 /// The settings text a section's plugin is created with by the training
-/// loop: the table, plus the episode-seed key when one is named, plus (for
-/// the learner) `seed` unless the table sets it.
-fn settings(section: &PluginSection, learner_seed: Option<u64>) -> String {
-    let mut extra: Vec<(&str, toml::Value)> = Vec::new();
-    if let Some(key) = &section.episode_seed_key {
-        extra.push((key.as_str(), toml::Value::Integer(0)));
-    }
-    if let Some(seed) = learner_seed
-        && !section.settings.contains_key("seed")
-    {
-        extra.push((
-            "seed",
-            toml::Value::Integer((seed & i64::MAX as u64) as i64),
-        ));
-    }
+/// loop: the table, plus the episode-seed key when one is named. The
+/// learner's comes from [`crate::train::learner_settings`], as the trainer's.
+fn settings(section: &PluginSection) -> String {
+    let extra: Vec<(&str, toml::Value)> = match &section.episode_seed_key {
+        Some(key) => vec![(key.as_str(), toml::Value::Integer(0))],
+        None => Vec::new(),
+    };
     section.settings_text(&extra)
 }
 
@@ -134,13 +126,13 @@ pub fn check(
         match slot {
             Slot::Sim => {
                 registry
-                    .sim(&config.sim.plugin, &settings(&config.sim, None))
+                    .sim(&config.sim.plugin, &settings(&config.sim))
                     .map_err(fail)?;
             }
             Slot::EvalSim => {
                 let c = config.for_evaluation();
                 registry
-                    .sim(&c.sim.plugin, &settings(&c.sim, None))
+                    .sim(&c.sim.plugin, &settings(&c.sim))
                     .map_err(|e| match e {
                         // The keys at fault are the evaluation's.
                         RegistryError::Configure { .. } => ConfigError::Plugin {
@@ -153,7 +145,7 @@ pub fn check(
             }
             Slot::Detector => {
                 registry
-                    .detector(&config.detector.plugin, &settings(&config.detector, None))
+                    .detector(&config.detector.plugin, &settings(&config.detector))
                     .map_err(fail)?;
             }
             Slot::EvalDetector => {
@@ -163,27 +155,24 @@ pub fn check(
                     None => (&config.detector, Slot::Detector.section()),
                 };
                 registry
-                    .detector(&d.plugin, &settings(d, None))
+                    .detector(&d.plugin, &settings(d))
                     .map_err(|e| refusal(path, section, e))?;
             }
             Slot::Perception => {
                 registry
-                    .perception(
-                        &config.perception.plugin,
-                        &settings(&config.perception, None),
-                    )
+                    .perception(&config.perception.plugin, &settings(&config.perception))
                     .map_err(fail)?;
             }
             Slot::Policy => {
                 registry
-                    .policy(&config.policy.plugin, &settings(&config.policy, None))
+                    .policy(&config.policy.plugin, &settings(&config.policy))
                     .map_err(fail)?;
             }
             Slot::Algorithm => {
                 registry
                     .algorithm(
                         &config.algorithm.plugin,
-                        &settings(&config.algorithm, Some(config.train.seed)),
+                        &crate::train::learner_settings(config),
                     )
                     .map_err(fail)?;
             }
