@@ -272,9 +272,12 @@ impl StepTrace {
 
 /// How the picks of an evaluation went.
 ///
-/// A pick is a *retry* when the last pick before it in the same episode did
-/// not attach, and a *first attempt* otherwise (the episode's first pick, or
-/// the first after a letter was held). With a deterministic actor and
+/// A pick is a *retry* when the last pick before it in the same episode, and
+/// under the same planner command, did not attach, and a *first attempt*
+/// otherwise (the episode's first pick, the first after a letter was held,
+/// or the first pick of a planner's next command, whose goal is another
+/// letter or bowl). A re-planned command that repeats the one that missed
+/// (Inner Monologue) continues its retries. With a deterministic actor and
 /// detector a missed pick changes nothing in the scene, so the next
 /// observation is the same and so is the action: `retries_same_pixel` counts
 /// those, and the success of the mode is then bounded by its first attempts.
@@ -297,11 +300,12 @@ impl GraspStats {
     /// [`EvalReport::trace`] holds them).
     pub fn from_trace(trace: &[StepTrace]) -> Self {
         let mut g = GraspStats::default();
-        // The last pick of the current episode: (episode, attached, pixel).
-        let mut last: Option<(u32, bool, [f32; 2])> = None;
+        // The last pick of the current episode: (episode, command, attached,
+        // pixel).
+        let mut last: Option<(u32, Option<&str>, bool, [f32; 2])> = None;
         for t in trace.iter().filter(|t| t.primitive == Primitive::Pick) {
             match last {
-                Some((ep, false, px)) if ep == t.episode => {
+                Some((ep, cmd, false, px)) if ep == t.episode && cmd == t.command.as_deref() => {
                     g.retries += 1;
                     g.retries_held += u32::from(t.attached);
                     g.retries_same_pixel += u32::from(px == t.position_px);
@@ -311,7 +315,7 @@ impl GraspStats {
                     g.first_attempts_held += u32::from(t.attached);
                 }
             }
-            last = Some((t.episode, t.attached, t.position_px));
+            last = Some((t.episode, t.command.as_deref(), t.attached, t.position_px));
         }
         g
     }
@@ -988,5 +992,35 @@ mod tests {
         assert!((g.retry_hold_rate() - 2.0 / 3.0).abs() < 1e-12);
         assert!((g.retry_same_pixel_share() - 2.0 / 3.0).abs() < 1e-12);
         assert_eq!(GraspStats::default().retry_hold_rate(), 0.0);
+    }
+
+    #[test]
+    fn grasp_stats_start_afresh_at_a_planner_command_for_another_goal() {
+        let under = |command: &str, t: StepTrace| StepTrace {
+            command: Some(command.into()),
+            ..t
+        };
+        let first = "put the blue letter O in the red bowl";
+        let second = "put the green letter V in the red bowl";
+        let trace = vec![
+            // The first command misses twice at one pixel and runs out of
+            // steps; the next command's first pick is a first attempt on its
+            // own letter, and it misses; that command's next pick, at
+            // another pixel, is its retry and holds.
+            under(first, pick(0, 0, [10.0, 10.0], false)),
+            under(first, pick(0, 1, [10.0, 10.0], false)),
+            under(second, pick(0, 2, [30.0, 30.0], false)),
+            under(second, pick(0, 3, [31.0, 30.0], true)),
+        ];
+        assert_eq!(
+            GraspStats::from_trace(&trace),
+            GraspStats {
+                first_attempts: 2,
+                first_attempts_held: 0,
+                retries: 2,
+                retries_held: 1,
+                retries_same_pixel: 1,
+            }
+        );
     }
 }
