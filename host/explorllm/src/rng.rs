@@ -3,7 +3,6 @@
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 
 /// SplitMix64 finaliser: mixes a 64-bit value into a well-spread one.
 pub fn splitmix64(mut x: u64) -> u64 {
@@ -29,50 +28,9 @@ pub fn stream(seed: u64, domain: &str) -> ChaCha8Rng {
     ChaCha8Rng::seed_from_u64(derive_seed(seed, domain, 0))
 }
 
-/// The exact position of a [`ChaCha8Rng`], as stored in a checkpoint.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-pub struct SavedRng {
-    /// The 32-byte key, hex.
-    pub seed: String,
-    /// The stream id.
-    pub stream: u64,
-    /// The word position, as a decimal string (it is a u128).
-    pub word_pos: String,
-}
-
-impl SavedRng {
-    /// Captures a generator's position.
-    pub fn save(rng: &ChaCha8Rng) -> Self {
-        SavedRng {
-            seed: rng.get_seed().iter().map(|b| format!("{b:02x}")).collect(),
-            stream: rng.get_stream(),
-            word_pos: rng.get_word_pos().to_string(),
-        }
-    }
-
-    /// Rebuilds the generator at the saved position.
-    pub fn restore(&self) -> Result<ChaCha8Rng, String> {
-        if self.seed.len() != 64 {
-            return Err(format!(
-                "an RNG seed has 64 hex digits, not {}",
-                self.seed.len()
-            ));
-        }
-        let mut key = [0u8; 32];
-        for (i, k) in key.iter_mut().enumerate() {
-            *k = u8::from_str_radix(&self.seed[2 * i..2 * i + 2], 16)
-                .map_err(|e| format!("bad RNG seed: {e}"))?;
-        }
-        let mut rng = ChaCha8Rng::from_seed(key);
-        rng.set_stream(self.stream);
-        rng.set_word_pos(
-            self.word_pos
-                .parse()
-                .map_err(|e| format!("bad RNG word position: {e}"))?,
-        );
-        Ok(rng)
-    }
-}
+/// The exact position of a [`ChaCha8Rng`], as stored in a checkpoint (one
+/// definition, shared with the tabular learner's Wasm build).
+pub use explorllm_toy::SavedRng;
 
 #[cfg(test)]
 mod tests {

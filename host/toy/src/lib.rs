@@ -34,7 +34,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 mod saved_rng;
-use saved_rng::SavedRng;
+pub use saved_rng::SavedRng;
 
 /// Image side in pixels (DESIGN.md §3: 224 × 224).
 pub const IMAGE_PX: usize = 224;

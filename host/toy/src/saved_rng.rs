@@ -1,19 +1,28 @@
-//! The position of a ChaCha8 generator in the same JSON layout as the
-//! host's `explorllm::rng::SavedRng`, so the tabular learner's state is the
-//! same bytes natively and in its Wasm component.
+//! The exact position of a ChaCha8 generator, as a checkpoint stores it.
+//!
+//! One definition for the host (`explorllm::rng::SavedRng` re-exports it:
+//! the trainer's Algorithm 1 and action streams) and for the tabular
+//! learner, natively and in its Wasm component, so a saved state is the
+//! same bytes everywhere.
 
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+/// The exact position of a [`ChaCha8Rng`], as stored in a checkpoint.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-pub(crate) struct SavedRng {
-    seed: String,
-    stream: u64,
-    word_pos: String,
+pub struct SavedRng {
+    /// The 32-byte key, hex.
+    pub seed: String,
+    /// The stream id.
+    pub stream: u64,
+    /// The word position, as a decimal string (it is a u128).
+    pub word_pos: String,
 }
 
 impl SavedRng {
-    pub(crate) fn save(rng: &ChaCha8Rng) -> Self {
+    /// Captures a generator's position.
+    pub fn save(rng: &ChaCha8Rng) -> Self {
         SavedRng {
             seed: rng.get_seed().iter().map(|b| format!("{b:02x}")).collect(),
             stream: rng.get_stream(),
@@ -21,8 +30,8 @@ impl SavedRng {
         }
     }
 
-    pub(crate) fn restore(&self) -> Result<ChaCha8Rng, String> {
-        use rand::SeedableRng;
+    /// Rebuilds the generator at the saved position.
+    pub fn restore(&self) -> Result<ChaCha8Rng, String> {
         if self.seed.len() != 64 {
             return Err(format!(
                 "an RNG seed has 64 hex digits, not {}",
