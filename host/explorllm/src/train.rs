@@ -298,6 +298,39 @@ pub fn method_name(epsilon: f64) -> String {
     format!("ExploRLLM ({}%)", (epsilon * 100.0).round())
 }
 
+/// The learner's mode on the training task from `init`, over `episodes`
+/// of the fixed evaluation scenes ([`EVAL_SEED`]): the periodic and the
+/// final evaluation of a run.
+fn evaluate_mode(
+    config: &ExperimentConfig,
+    env: &mut Env,
+    learner: &mut (dyn Algorithm + 'static),
+    init: crate::config::InitName,
+    episodes: u32,
+    detector: &str,
+) -> Result<EvalReport> {
+    let spec = EvalSpec {
+        task: eval_task(config, config.task.task, init),
+        episodes,
+        seed: EVAL_SEED,
+        steps_per_command: config.planner.steps_per_command,
+        stochastic: false,
+        sample_after_miss: false,
+    };
+    evaluate(
+        Method::Agent,
+        env,
+        Actors {
+            learner: Some(learner),
+            policy: None,
+            planner: None,
+        },
+        &spec,
+        &method_name(config.train.epsilon),
+        detector,
+    )
+}
+
 /// Trains as `config` says into `out`. See the module docs.
 pub fn train(
     config: &ExperimentConfig,
@@ -776,25 +809,12 @@ pub fn train(
                     &eval_detector,
                 )?);
             }
-            let e = eval_env.as_mut().expect("built above");
-            let spec = EvalSpec {
-                task: eval_task(config, config.task.task, config.task.init),
-                episodes: config.eval.periodic_episodes,
-                seed: EVAL_SEED,
-                steps_per_command: config.planner.steps_per_command,
-                stochastic: false,
-                sample_after_miss: false,
-            };
-            let rep = evaluate(
-                Method::Agent,
-                e,
-                Actors {
-                    learner: Some(learner.as_mut()),
-                    policy: None,
-                    planner: None,
-                },
-                &spec,
-                &method_name(config.train.epsilon),
+            let rep = evaluate_mode(
+                config,
+                eval_env.as_mut().expect("built above"),
+                learner.as_mut(),
+                config.task.init,
+                config.eval.periodic_episodes,
                 &eval_detector.plugin.to_string(),
             )?;
             eval_csv.row(&[
@@ -922,24 +942,12 @@ pub fn train(
         )?),
     };
     for &init in &config.eval.inits {
-        let spec = EvalSpec {
-            task: eval_task(config, config.task.task, init),
-            episodes: config.eval.episodes,
-            seed: EVAL_SEED,
-            steps_per_command: config.planner.steps_per_command,
-            stochastic: false,
-            sample_after_miss: false,
-        };
-        let mut rep = evaluate(
-            Method::Agent,
+        let mut rep = evaluate_mode(
+            config,
             e,
-            Actors {
-                learner: Some(learner.as_mut()),
-                policy: None,
-                planner: None,
-            },
-            &spec,
-            &method_name(config.train.epsilon),
+            learner.as_mut(),
+            init,
+            config.eval.episodes,
             &eval_detector.plugin.to_string(),
         )?;
         rep.checkpoint = Some(ckpt_root.join("final").display().to_string());
