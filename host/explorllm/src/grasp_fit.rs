@@ -172,15 +172,13 @@ pub fn grasp_fit(
     // Each scene's first pick stores two observations (the pick's and its
     // terminal next one); the buffer keeps 1.1 observations per transition,
     // so a capacity of twice the picks keeps every one of them.
-    let mut settings: Vec<(&str, toml::Value)> =
-        vec![("buffer_size", toml::Value::Integer(2 * i64::from(picks)))];
-    if !config.algorithm.settings.contains_key("seed") {
-        settings.push((
-            "seed",
-            toml::Value::Integer((seed & (i64::MAX as u64)) as i64),
-        ));
-    }
-    let mut sac = crate::builtins::sac_from_settings(&config.algorithm.settings_text(&settings))
+    // The run's learner settings otherwise (its seed rule included), as
+    // every command that builds a run's SAC.
+    let settings = crate::train::learner_settings_over(
+        config,
+        &[("buffer_size", toml::Value::Integer(2 * i64::from(picks)))],
+    );
+    let mut sac = crate::builtins::sac_from_settings(&settings)
         .map_err(|e| Error::plugin("builtin:sac (grasp-fit)", e))?;
     let network = format!(
         "final_pool = {}, shared_encoder = {}, crop_scale = {}",

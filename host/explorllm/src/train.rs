@@ -252,6 +252,15 @@ pub fn build_learner(config: &ExperimentConfig, registry: &Registry) -> Result<B
 /// without saying why. Every command that rebuilds a run's learner uses this,
 /// so that the rebuilt configuration matches its checkpoints.
 pub fn learner_settings(config: &ExperimentConfig) -> String {
+    learner_settings_over(config, &[])
+}
+
+/// [`learner_settings`] with `overrides` set on top (`grasp-fit` sizes the
+/// buffer for its labelled picks this way).
+pub fn learner_settings_over(
+    config: &ExperimentConfig,
+    overrides: &[(&str, toml::Value)],
+) -> String {
     let a = &config.algorithm;
     let mut extra: Vec<(&str, toml::Value)> = Vec::new();
     if !a.settings.contains_key("seed") {
@@ -267,6 +276,7 @@ pub fn learner_settings(config: &ExperimentConfig) -> String {
             toml::Value::Integer((config.train.learning_starts & (i64::MAX as u64)) as i64),
         ));
     }
+    extra.extend(overrides.iter().cloned());
     a.settings_text(&extra)
 }
 
