@@ -107,7 +107,7 @@ pub struct FitPoint {
 pub struct GraspFitReport {
     /// The config whose network was fitted.
     pub config: String,
-    /// `final_pool`, `shared_encoder` and `crop_scale` as the config sets them.
+    /// `final_pool`, `shared_encoder`, `crop_keypoints` and `crop_scale` as the config sets them.
     pub network: String,
     /// Labelled picks in the buffer, and how many of them hold.
     pub picks: u32,
@@ -181,9 +181,10 @@ pub fn grasp_fit(
     let mut sac = crate::builtins::sac_from_settings(&settings)
         .map_err(|e| Error::plugin("builtin:sac (grasp-fit)", e))?;
     let network = format!(
-        "final_pool = {}, shared_encoder = {}, crop_scale = {}",
+        "final_pool = {}, shared_encoder = {}, crop_keypoints = {}, crop_scale = {}",
         sac.config().final_pool,
         sac.config().shared_encoder,
+        sac.config().crop_keypoints,
         config
             .perception
             .settings

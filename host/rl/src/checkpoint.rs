@@ -394,17 +394,25 @@ fn verified<'a>(
     if manifest.config != sac.cfg {
         let have = serde_json::to_value(&sac.cfg).unwrap_or_default();
         let got = serde_json::to_value(&manifest.config).unwrap_or_default();
+        // Every key set on either side: options left out of a manifest when
+        // off (`miss_memory`, `crop_keypoints`, …) are named too.
         let diff: Vec<String> = match (have, got) {
-            (serde_json::Value::Object(h), serde_json::Value::Object(g)) => h
-                .iter()
-                .filter(|(k, v)| g.get(*k) != Some(v))
-                .map(|(k, v)| {
-                    format!(
-                        "{k}: learner {v}, checkpoint {}",
-                        g.get(k).cloned().unwrap_or_default()
-                    )
-                })
-                .collect(),
+            (serde_json::Value::Object(h), serde_json::Value::Object(g)) => {
+                let keys: std::collections::BTreeSet<&String> = h.keys().chain(g.keys()).collect();
+                let shown = |v: Option<&serde_json::Value>| {
+                    v.map_or_else(|| "unset (its default)".to_string(), |v| v.to_string())
+                };
+                keys.into_iter()
+                    .filter(|k| h.get(*k) != g.get(*k))
+                    .map(|k| {
+                        format!(
+                            "{k}: learner {}, checkpoint {}",
+                            shown(h.get(k)),
+                            shown(g.get(k))
+                        )
+                    })
+                    .collect()
+            }
             _ => vec![],
         };
         return Err(RlError::Checkpoint(format!(

@@ -129,6 +129,22 @@ pub struct SacConfig {
     /// (`docs/results/sh-research/README.md`, "What the network can learn").
     /// Not the paper's network.
     pub shared_encoder: bool,
+    /// Each encoder also reads every crop through a spatial soft-argmax
+    /// ([`crate::kernels::keypoints`]): a convolution of its own with the
+    /// first layer's shape, a softmax over each of its six 12 × 12 maps
+    /// with a learned temperature, and the expected position of each, so
+    /// 12 more numbers per crop that are image positions (Levine et al.,
+    /// "End-to-End Training of Deep Visuomotor Policies", 2016). They join
+    /// the stack's features into `Linear(12 + 12 → 12)`; the token is
+    /// unchanged. Why: the agents' residuals hardly depend on a letter's
+    /// yaw, and the pooled stack keeps which strokes a crop shows but
+    /// little of where (`docs/results/sh-research/README.md`, "Sampled
+    /// actions grasp no better at the first attempt"); the residual is a
+    /// position. Not the paper's network (false: the paper). Attention
+    /// network only. Left out of the manifest when false, so checkpoints
+    /// without it are unchanged.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub crop_keypoints: bool,
     /// Each sampled transition is turned by `k · 90°`, `k ~ U{0..3}`: every
     /// crop of its observation and next observation, and its residual
     /// ([`crate::augment`]). Picks and places are unchanged by a turn of the
@@ -232,6 +248,7 @@ impl Default for SacConfig {
             net_arch: vec![256, 256],
             final_pool: true,
             shared_encoder: false,
+            crop_keypoints: false,
             rotation_augment: false,
             pick_hold_coef: 0.0,
             pick_hold_label: HoldLabel::Any,
@@ -366,6 +383,13 @@ impl SacConfig {
             return Err(
                 "pick_hold_coef reads the gripper's in-hand flags of the attention \
                  observation: it needs the attention policy; set it to 0 for an MLP policy"
+                    .into(),
+            );
+        }
+        if self.crop_keypoints && !matches!(self.policy, PolicyKind::Attention { .. }) {
+            return Err(
+                "crop_keypoints reads the attention observation's crops: it needs the \
+                 attention policy; remove it for an MLP policy"
                     .into(),
             );
         }

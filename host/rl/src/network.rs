@@ -16,7 +16,7 @@
 //! attention and of `fc2`/`fc3` follow.
 
 use crate::heads::{DenseMlp, Grads, Tape};
-use crate::kernels::{self, BatchStats, BnStats, KernelPath, geometry};
+use crate::kernels::{self, BatchStats, BnStats, KernelPath, geometry, keypoints};
 use crate::params::Init;
 use candle_core::{D, Result, Tensor, Var};
 use std::sync::Arc;
@@ -132,6 +132,9 @@ pub struct AttentionEncoder {
     /// The stack ends with the paper's final max-pool (12 features per
     /// crop); without it the second layer's 2 × 2 positions are kept (48).
     pool: bool,
+    /// The spatial soft-argmax branch's parameters
+    /// ([`SacConfig::crop_keypoints`](crate::SacConfig::crop_keypoints)).
+    keypoints: Option<Var>,
     path: KernelPath,
 }
 
@@ -156,32 +159,52 @@ fn conv_init(init: &mut Init) -> Vec<f32> {
 impl AttentionEncoder {
     /// Creates the encoder for `objects` object slots with `extras`
     /// per-object values besides the crop ([`extras`]); `pool` keeps the
-    /// paper's final max-pool (see [`SacConfig::final_pool`](crate::SacConfig::final_pool)).
+    /// paper's final max-pool (see [`SacConfig::final_pool`](crate::SacConfig::final_pool));
+    /// `keypoints` adds the spatial soft-argmax branch (see
+    /// [`SacConfig::crop_keypoints`](crate::SacConfig::crop_keypoints)).
     pub fn new(
         init: &mut Init,
         objects: usize,
         extras: usize,
         pool: bool,
+        keypoints: bool,
         path: KernelPath,
     ) -> Result<Self> {
         let conv = conv_init(init);
         let token = geometry::FEATURES + extras;
         let conv = init.add("conv_stack", conv, &[geometry::N_PARAMS])?;
         let f = geometry::FEATURES;
-        let width = geometry::features(pool);
+        let kp_width = if keypoints { keypoints::KP_FEATURES } else { 0 };
+        let width = geometry::features(pool) + kp_width;
+        let fc1 = Linear::new(init, "fc1", width, f, true)?;
+        let q = Linear::new(init, "attn.q", token, token, false)?;
+        let k = Linear::new(init, "attn.k", token, token, false)?;
+        let v = Linear::new(init, "attn.v", token, token, false)?;
+        let o = Linear::new(init, "attn.o", token, token, true)?;
+        let fc2 = Linear::new(init, "fc2", objects * token, objects * token, true)?;
+        let fc3 = Linear::new(init, "fc3", objects * token, ATTENTION_FEATURES, true)?;
+        // Drawn after the paper's layers, so that without the branch every
+        // draw is as before.
+        let keypoints = if keypoints {
+            let p = keypoints::init_params(|len, bound| init.uniform(len, bound));
+            Some(init.add("keypoints", p, &[keypoints::N_KP_PARAMS])?)
+        } else {
+            None
+        };
         Ok(AttentionEncoder {
             conv,
-            fc1: Linear::new(init, "fc1", width, f, true)?,
-            q: Linear::new(init, "attn.q", token, token, false)?,
-            k: Linear::new(init, "attn.k", token, token, false)?,
-            v: Linear::new(init, "attn.v", token, token, false)?,
-            o: Linear::new(init, "attn.o", token, token, true)?,
-            fc2: Linear::new(init, "fc2", objects * token, objects * token, true)?,
-            fc3: Linear::new(init, "fc3", objects * token, ATTENTION_FEATURES, true)?,
+            fc1,
+            q,
+            k,
+            v,
+            o,
+            fc2,
+            fc3,
             running: BnStats::initial(),
             objects,
             token,
             pool,
+            keypoints,
             path,
         })
     }
@@ -230,6 +253,19 @@ impl AttentionEncoder {
                 )?,
                 None,
             ),
+        };
+        let feat = match &self.keypoints {
+            Some(kp) => {
+                let kp = keypoints::forward(
+                    kp.as_tensor(),
+                    obs.crops.clone(),
+                    crops,
+                    mode == Mode::Train,
+                    self.path,
+                )?;
+                Tensor::cat(&[&feat, &kp], 1)?
+            }
+            None => feat,
         };
         let feat = self
             .fc1
@@ -328,6 +364,8 @@ pub enum EncoderSpec {
         extras: usize,
         /// The paper's final max-pool of the convolution stack.
         final_pool: bool,
+        /// The spatial soft-argmax branch (not the paper's).
+        keypoints: bool,
     },
     /// A flat vector of `dim` values.
     Flat {
@@ -343,8 +381,9 @@ impl EncoderSpec {
                 objects,
                 extras,
                 final_pool,
+                keypoints,
             } => Encoder::Attention(Box::new(AttentionEncoder::new(
-                init, objects, extras, final_pool, path,
+                init, objects, extras, final_pool, keypoints, path,
             )?)),
             EncoderSpec::Flat { dim } => Encoder::Flat(dim),
         })

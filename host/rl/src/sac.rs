@@ -322,6 +322,7 @@ impl Sac {
                 objects,
                 extras: cfg.extras(),
                 final_pool: cfg.final_pool,
+                keypoints: cfg.crop_keypoints,
             },
             PolicyKind::Mlp { obs_dim } => EncoderSpec::Flat { dim: obs_dim },
         };

@@ -412,6 +412,11 @@ fn resume_from_checkpoint_equals_an_uninterrupted_run() -> Result<()> {
         pick_hold_coef: 1.0,
         ..attention_cfg()
     })?;
+    // The crops' keypoints: a parameter vector of their own per encoder.
+    resume_equals_uninterrupted(SacConfig {
+        crop_keypoints: true,
+        ..attention_cfg()
+    })?;
     // The miss memory, with the turns and the hold head that read its rows.
     resume_equals_uninterrupted(SacConfig {
         miss_memory: true,
@@ -745,6 +750,52 @@ fn without_the_final_pool_fc1_takes_the_four_positions() -> Result<()> {
     assert!(m.iter().all(|m| m.value.is_finite()), "{m:?}");
     let e = refusal_by(&open, attention_cfg(), 3)?;
     assert!(e.contains("final_pool"), "{e}");
+    Ok(())
+}
+
+/// With `crop_keypoints` each encoder has the keypoint branch (612
+/// parameters: a 4→6 k5 convolution and a temperature per map) and `fc1`
+/// takes 12 + 12 inputs; both networks' branches learn from their losses
+/// (with turned minibatches too), and a checkpoint of the one network is
+/// refused by the other.
+#[test]
+fn crop_keypoints_add_a_branch_to_each_encoder_that_learns() -> Result<()> {
+    let plain = Sac::new(attention_cfg(), 3)?;
+    let cfg = SacConfig {
+        crop_keypoints: true,
+        rotation_augment: true,
+        ..attention_cfg()
+    };
+    let mut kp = Sac::new(cfg.clone(), 3)?;
+    let (pa, pc) = plain.num_parameters();
+    let (ka, kc) = kp.num_parameters();
+    assert_eq!((ka - pa, kc - pc), (612 + 12 * 12, 612 + 12 * 12));
+    let branch = |s: &Sac| -> Result<(Vec<f32>, Vec<f32>)> {
+        let get = |set: &explorllm_rl::params::ParamSet| -> Result<Vec<f32>> {
+            let (_, v) = set
+                .entries()
+                .iter()
+                .find(|(n, _)| n.ends_with("keypoints"))
+                .expect("a keypoint parameter");
+            Ok(v.as_tensor().flatten_all()?.to_vec1::<f32>()?)
+        };
+        Ok((get(s.actor_parameters())?, get(s.critic_parameters())?))
+    };
+    let before = branch(&kp)?;
+    fill_attention(&mut kp, 20, 1)?;
+    let m = kp.train(3)?;
+    assert!(m.iter().all(|m| m.value.is_finite()), "{m:?}");
+    let after = branch(&kp)?;
+    assert_ne!(
+        before.0, after.0,
+        "the actor's keypoint branch did not move"
+    );
+    assert_ne!(
+        before.1, after.1,
+        "the critic's keypoint branch did not move"
+    );
+    let e = refusal_by(&kp, attention_cfg(), 3)?;
+    assert!(e.contains("keypoints"), "{e}");
     Ok(())
 }
 

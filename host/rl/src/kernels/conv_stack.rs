@@ -658,28 +658,15 @@ impl CustomOp1 for ConvStackOp {
         storage: &CpuStorage,
         layout: &Layout,
     ) -> candle_core::Result<(CpuStorage, Shape)> {
-        let params = match storage {
-            CpuStorage::F32(v) => v,
-            _ => candle_core::bail!("conv stack parameters must be f32"),
-        };
-        let Some((start, end)) = layout.contiguous_offsets() else {
-            candle_core::bail!("conv stack parameters must be contiguous");
-        };
-        if end - start != N_PARAMS {
-            candle_core::bail!(
-                "conv stack needs {N_PARAMS} parameters, got {}",
-                end - start
-            );
-        }
-        if self.crops.len() != self.n * CROP_LEN {
-            candle_core::bail!(
-                "conv stack got {} crop bytes for {} crops ({} each)",
-                self.crops.len(),
-                self.n,
-                CROP_LEN
-            );
-        }
-        let plan = Plan::new(&params[start..end], self.path);
+        let params = super::op_inputs(
+            "the conv stack",
+            storage,
+            layout,
+            N_PARAMS,
+            &self.crops,
+            self.n,
+        )?;
+        let plan = Plan::new(params, self.path);
         let out = match &self.mode {
             BnMode::Eval(stats) => self.run_eval(&plan, stats),
             BnMode::Train => self.run_train(plan),
