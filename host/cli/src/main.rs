@@ -71,7 +71,8 @@ enum Command {
 enum BenchCommand {
     /// Simulator steps: random pick/place on object centres, with rendering.
     Env(sim_cmd::BenchEnvArgs),
-    /// SAC gradient updates of the full paper network on random data.
+    /// SAC gradient updates of the full paper network on random data
+    /// (`--keypoints`: with the crop keypoints).
     Sac(sac_cmd::BenchSacArgs),
     /// Cost of guarded calls into a Wasm plugin.
     Plugin(plugins_cmd::BenchPluginArgs),

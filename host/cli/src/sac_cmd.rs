@@ -25,6 +25,10 @@ pub struct BenchSacArgs {
     /// Seed of the random data and the networks.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Time the paper network with the crop keypoints of
+    /// `[algorithm.settings] crop_keypoints` (not the paper's network).
+    #[arg(long)]
+    keypoints: bool,
     /// Print only the JSON line.
     #[arg(long)]
     json: bool,
@@ -34,17 +38,23 @@ pub struct BenchSacArgs {
 pub fn bench_sac(args: BenchSacArgs) -> anyhow::Result<ExitCode> {
     anyhow::ensure!(args.batch > 0, "--batch must be at least 1");
     anyhow::ensure!(args.updates > 0, "--updates must be at least 1");
-    let r = explorllm_rl::bench::run_with_threads(
-        args.threads,
-        args.batch,
-        args.updates,
-        args.warmup,
-        args.fill.max(args.batch),
-        args.seed,
-    )?;
+    let spec = explorllm_rl::bench::BenchSpec {
+        batch: args.batch,
+        updates: args.updates,
+        warmup: args.warmup,
+        fill: args.fill.max(args.batch),
+        seed: args.seed,
+        crop_keypoints: args.keypoints,
+    };
+    let r = explorllm_rl::bench::run_with_threads(args.threads, &spec)?;
     if !args.json {
+        let network = if r.crop_keypoints {
+            "paper network with crop keypoints"
+        } else {
+            "paper network"
+        };
         println!(
-            "SAC updates, paper network, batch {}: {:.2} updates/s ({:.1} ms each) on {} threads",
+            "SAC updates, {network}, batch {}: {:.2} updates/s ({:.1} ms each) on {} threads",
             r.batch, r.updates_per_s, r.ms_per_update, r.threads
         );
         if let Some(cpu) = r.cpu_ms_per_update {
@@ -60,6 +70,7 @@ pub fn bench_sac(args: BenchSacArgs) -> anyhow::Result<ExitCode> {
             "threads": r.threads,
             "batch": r.batch,
             "updates": r.updates,
+            "crop_keypoints": r.crop_keypoints,
         })
     );
     Ok(ExitCode::SUCCESS)

@@ -9,7 +9,11 @@ fn main() -> anyhow::Result<()> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;
-    let r = pool.install(|| explorllm_rl::bench::run(256, updates, 3, 1000, 0))?;
+    let spec = explorllm_rl::bench::BenchSpec {
+        updates,
+        ..Default::default()
+    };
+    let r = pool.install(|| explorllm_rl::bench::run(&spec))?;
     println!("{}", serde_json::to_string(&r)?);
     Ok(())
 }

@@ -50,35 +50,64 @@ pub struct BenchResult {
     pub batch: usize,
     /// Updates timed.
     pub updates: usize,
+    /// Whether the encoders had the crop keypoints ([`SacConfig::crop_keypoints`]).
+    pub crop_keypoints: bool,
+}
+
+/// What [`run`] times.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BenchSpec {
+    /// Minibatch size (the paper's authors: 256).
+    pub batch: usize,
+    /// Updates timed.
+    pub updates: usize,
+    /// Untimed updates first.
+    pub warmup: usize,
+    /// Random transitions in the buffer.
+    pub fill: usize,
+    /// Seed of the data and the networks.
+    pub seed: u64,
+    /// The paper network with [`SacConfig::crop_keypoints`] (false: the paper's).
+    pub crop_keypoints: bool,
+}
+
+impl Default for BenchSpec {
+    /// The paper network, batch 256, 50 updates after 3, 1 000 transitions.
+    fn default() -> Self {
+        BenchSpec {
+            batch: 256,
+            updates: 50,
+            warmup: 3,
+            fill: 1000,
+            seed: 0,
+            crop_keypoints: false,
+        }
+    }
 }
 
 /// [`run`] inside a fresh rayon pool of `threads` threads (0 = rayon's default).
-pub fn run_with_threads(
-    threads: usize,
-    batch: usize,
-    updates: usize,
-    warmup: usize,
-    fill: usize,
-    seed: u64,
-) -> Result<BenchResult, RlError> {
+pub fn run_with_threads(threads: usize, spec: &BenchSpec) -> Result<BenchResult, RlError> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .map_err(|e| RlError::Config(format!("cannot start {threads} threads: {e}")))?;
-    pool.install(|| run(batch, updates, warmup, fill, seed))
+    pool.install(|| run(spec))
 }
 
 /// Fills a buffer with `fill` random transitions (10-step episodes), runs
 /// `warmup` untimed updates, then times `updates` updates. Run it inside
 /// the rayon pool whose size should be reported.
-pub fn run(
-    batch: usize,
-    updates: usize,
-    warmup: usize,
-    fill: usize,
-    seed: u64,
-) -> Result<BenchResult, RlError> {
+pub fn run(spec: &BenchSpec) -> Result<BenchResult, RlError> {
+    let &BenchSpec {
+        batch,
+        updates,
+        warmup,
+        fill,
+        seed,
+        crop_keypoints,
+    } = spec;
     let cfg = SacConfig {
+        crop_keypoints,
         policy: PolicyKind::Attention { objects: 6 },
         batch_size: batch,
         buffer_size: fill.max(batch),
@@ -122,6 +151,7 @@ pub fn run(
         threads: rayon::current_num_threads(),
         batch,
         updates,
+        crop_keypoints,
     })
 }
 
