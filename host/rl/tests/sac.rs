@@ -796,6 +796,20 @@ fn crop_keypoints_add_a_branch_to_each_encoder_that_learns() -> Result<()> {
     );
     let e = refusal_by(&kp, attention_cfg(), 3)?;
     assert!(e.contains("keypoints"), "{e}");
+    // Attention only, and out of the manifest when off.
+    let mlp = SacConfig {
+        policy: PolicyKind::Mlp { obs_dim: 4 },
+        action_dim: 2,
+        crop_keypoints: true,
+        ..SacConfig::default()
+    };
+    let e = mlp.validate().unwrap_err();
+    assert!(
+        e.contains("crop_keypoints") && e.contains("attention"),
+        "{e}"
+    );
+    let toml = toml::to_string(&SacConfig::default())?;
+    assert!(!toml.contains("crop_keypoints"), "{toml}");
     Ok(())
 }
 
