@@ -301,6 +301,20 @@ pub struct TrainSection {
     /// Episodes in the moving window behind "recent return" and "recent success".
     #[serde(default = "default_window")]
     pub window: usize,
+    /// `uniform_residual`: with this probability a training pick of the
+    /// learner or of the exploration policy (not the uniformly random
+    /// actions before `learning_starts`) keeps its object and takes its
+    /// residual uniformly from the residual square (±14 px per axis), and
+    /// is stored as an exploration action in the learner's encoding. The
+    /// draw is a function of the run seed and the step, so `--resume`
+    /// stays exact. Why: the critic fitted to picks at uniform residuals
+    /// (`explorllm grasp-fit`) finds where a letter holds in 0.94–0.98 of
+    /// scenes, the same network in RL, and a hold head fitted to the run's
+    /// own picks, no better than a random point (0.53): the run's picks lie
+    /// where the actor and the exploration policy put them
+    /// (docs/results/sh-research). Not the paper's method; absent = 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uniform_residual: Option<f64>,
 }
 
 fn default_learning_starts() -> u64 {
@@ -604,6 +618,14 @@ impl ExperimentConfig {
         }
         if t.total_steps == 0 {
             return Err(bad("train.total_steps", "must be at least 1".into()));
+        }
+        if let Some(q) = t.uniform_residual
+            && !(0.0..=1.0).contains(&q)
+        {
+            return Err(bad(
+                "train.uniform_residual",
+                format!("= {q} is outside [0, 1]"),
+            ));
         }
         if t.warmup_steps > t.total_steps {
             return Err(bad(

@@ -14,7 +14,8 @@
 //!   back to the RL policy and the fault is counted.
 
 use explorllm_api::{
-    ACTION_DIM, AffordanceMap, ExplorationPolicy, HighLevelAction, PluginError, PolicyState,
+    ACTION_DIM, AffordanceMap, ExplorationPolicy, HighLevelAction, PluginError, Point, PolicyState,
+    Primitive, RESIDUAL_PX,
 };
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -82,6 +83,10 @@ pub struct ExploreCounts {
     /// checkpoints written before openings existed.
     #[serde(default)]
     pub openings: crate::opening::OpeningCounts,
+    /// Picks whose residual `[train] uniform_residual` drew uniformly.
+    /// Absent in checkpoints written before the option existed.
+    #[serde(default)]
+    pub uniform_residuals: u64,
 }
 
 /// A uniformly random 9-D action in [-1, 1].
@@ -89,6 +94,37 @@ pub fn random_action(rng: &mut ChaCha8Rng) -> Vec<f32> {
     (0..ACTION_DIM)
         .map(|_| rng.random_range(-1.0f32..=1.0))
         .collect()
+}
+
+/// `[train] uniform_residual`: with probability `q` (one draw of `rng`), a
+/// pick keeps its object and takes a residual drawn uniformly from the
+/// square of ±[`RESIDUAL_PX`] per axis; the result is in perception's
+/// encoding, as an exploration action is stored. Returns the action to
+/// execute and store, and whether it was replaced. A place, an action that
+/// does not decode (the step reports that itself) and a draw above `q` are
+/// returned as they came.
+pub fn with_uniform_residual(
+    perception: &dyn Perception,
+    perceived: &Perceived,
+    action: Vec<f32>,
+    q: f64,
+    rng: &mut ChaCha8Rng,
+) -> (Vec<f32>, bool) {
+    let j: f64 = rng.random();
+    if j >= q {
+        return (action, false);
+    }
+    let Ok(d) = perception.decode(&action, perceived) else {
+        return (action, false);
+    };
+    if d.primitive != Primitive::Pick {
+        return (action, false);
+    }
+    let residual = Point {
+        x: rng.random_range(-1.0f32..=1.0) * RESIDUAL_PX,
+        y: rng.random_range(-1.0f32..=1.0) * RESIDUAL_PX,
+    };
+    (perception.encode(Primitive::Pick, d.object, residual), true)
 }
 
 /// One exploration decision in full: what the high level chose, the map the
@@ -157,6 +193,91 @@ pub fn exploration_action(
 mod tests {
     use super::*;
     use rand::SeedableRng;
+
+    fn scene() -> Perceived {
+        let object = |i: usize| explorllm_api::PolicyObject {
+            label: format!("object {i}"),
+            kind: explorllm_api::ObjectKind::Letter,
+            name: "O".into(),
+            color: "blue".into(),
+            centre: Point {
+                x: 40.0 * i as f32,
+                y: 30.0,
+            },
+            bbox: explorllm_api::BBox {
+                min: Point::default(),
+                max: Point::default(),
+            },
+            present: i != 4,
+        };
+        Perceived {
+            objects: (0..explorllm_api::NUM_OBJECTS).map(object).collect(),
+            ..Perceived::default()
+        }
+    }
+
+    /// `uniform_residual` replaces picks at its rate, keeps their object,
+    /// spreads the residual over the whole square and leaves places alone.
+    #[test]
+    fn uniform_residual_replaces_picks_at_its_rate_and_keeps_the_object() {
+        let perception = crate::perception::DefaultPerception::default();
+        let perceived = scene();
+        let q = 0.3;
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let (n, mut replaced) = (20_000u32, 0u32);
+        let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
+        let mut quadrants = [0u32; 4];
+        for k in 0..n {
+            let object = [0u32, 2, 5][k as usize % 3];
+            let residual = Point { x: 3.0, y: -2.0 };
+            let action = perception.encode(Primitive::Pick, object, residual);
+            // A learner's action: scores and residual off the canonical ±1.
+            let mut raw = action.clone();
+            raw[1 + object as usize] = 0.4;
+            let (a, r) = with_uniform_residual(&perception, &perceived, raw.clone(), q, &mut rng);
+            let d = perception.decode(&a, &perceived).unwrap();
+            assert_eq!(d.primitive, Primitive::Pick);
+            assert_eq!(d.object, object);
+            if !r {
+                assert_eq!(a, raw, "a pick not drawn is returned as it came");
+                continue;
+            }
+            replaced += 1;
+            let e = [d.residual.x, d.residual.y];
+            for i in 0..2 {
+                assert!(e[i].abs() <= RESIDUAL_PX);
+                lo[i] = lo[i].min(e[i]);
+                hi[i] = hi[i].max(e[i]);
+            }
+            quadrants[usize::from(e[0] > 0.0) + 2 * usize::from(e[1] > 0.0)] += 1;
+        }
+        let p = f64::from(replaced) / f64::from(n);
+        let sd = (q * (1.0 - q) / f64::from(n)).sqrt();
+        assert!((p - q).abs() <= 5.0 * sd, "rate {p} against {q}");
+        for i in 0..2 {
+            assert!(
+                lo[i] < -0.95 * RESIDUAL_PX && hi[i] > 0.95 * RESIDUAL_PX,
+                "axis {i}: {lo:?} {hi:?}"
+            );
+        }
+        for c in quadrants {
+            let share = f64::from(c) / f64::from(replaced);
+            assert!((share - 0.25).abs() < 0.03, "quadrants {quadrants:?}");
+        }
+        // A place is never replaced, whatever the draw.
+        let place = perception.encode(Primitive::Place, 1, Point::default());
+        for _ in 0..200 {
+            let (a, r) =
+                with_uniform_residual(&perception, &perceived, place.clone(), 1.0, &mut rng);
+            assert!(!r);
+            assert_eq!(a, place);
+        }
+        // q = 0 never replaces.
+        let pick = perception.encode(Primitive::Pick, 0, Point::default());
+        for _ in 0..200 {
+            assert!(!with_uniform_residual(&perception, &perceived, pick.clone(), 0.0, &mut rng).1);
+        }
+    }
 
     /// Algorithm 1's mixing rate matches ε within 5 binomial standard
     /// deviations, and no exploration happens during the warm-up.

@@ -26,6 +26,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use explorllm_api::{Algorithm, Transition};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::checkpoint;
@@ -33,7 +35,9 @@ use crate::config::{ExperimentConfig, PluginSection};
 use crate::env::{DetectorFactory, Env};
 use crate::error::{Error, Result};
 use crate::eval::{Actors, EvalReport, EvalSpec, Method, evaluate};
-use crate::explore::{ActionSource, ExploreCounts, Schedule, exploration_action, random_action};
+use crate::explore::{
+    ActionSource, ExploreCounts, Schedule, exploration_action, random_action, with_uniform_residual,
+};
 use crate::logs::CsvLog;
 use crate::plugins::PluginSpec;
 use crate::plugins::Registry;
@@ -657,6 +661,25 @@ pub fn train(
                     .act(&observation, false)
                     .map_err(|e| Error::plugin(format!("learner.act at step {}", state.step), e))?,
             };
+            let action = match config.train.uniform_residual {
+                Some(q) if used != ActionSource::Random => {
+                    let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(
+                        config.train.seed,
+                        "uniform-residual",
+                        state.step,
+                    ));
+                    let (a, replaced) = with_uniform_residual(
+                        env.perception(),
+                        env.perceived(),
+                        action,
+                        q,
+                        &mut rng,
+                    );
+                    state.counts.uniform_residuals += u64::from(replaced);
+                    a
+                }
+                _ => action,
+            };
             match used {
                 ActionSource::Random => state.counts.random += 1,
                 ActionSource::Learner => state.counts.learner += 1,
@@ -739,6 +762,12 @@ pub fn train(
                     ),
                     ("train/updates".into(), state.updates as f64),
                 ];
+                if config.train.uniform_residual.is_some() {
+                    rows.push((
+                        "train/uniform_residuals".into(),
+                        state.counts.uniform_residuals as f64,
+                    ));
+                }
                 if config.task.opening_fraction.is_some() {
                     let o = state.counts.openings;
                     rows.extend([

@@ -280,3 +280,29 @@ fn a_second_learning_starts_for_the_builtin_sac_must_agree_with_train() {
     assert!(msg.contains("train.learning_starts = 100"), "{msg}");
     ExperimentConfig::parse(&with(100), Path::new("ok.toml")).expect("the same value is accepted");
 }
+
+#[test]
+fn uniform_residual_is_a_probability_and_stays_out_of_a_default_config() {
+    let with = |line: &str| toy_text().replace("[train]", &format!("[train]\n{line}"));
+    for bad in [
+        "uniform_residual = 1.5",
+        "uniform_residual = -0.1",
+        "uniform_residual = nan",
+    ] {
+        let (path, msg) = error_of(&with(bad));
+        assert_one_line(&msg, &path, "train.uniform_residual");
+        assert!(msg.contains("outside [0, 1]"), "{msg}");
+    }
+    let c = ExperimentConfig::parse(&with("uniform_residual = 0.3"), Path::new("ok.toml")).unwrap();
+    assert_eq!(c.train.uniform_residual, Some(0.3));
+    let again = ExperimentConfig::parse(&c.to_toml(), Path::new("again.toml")).unwrap();
+    assert_eq!(again.train.uniform_residual, Some(0.3));
+    // Absent, the resolved config does not name it, so runs and
+    // checkpoints written before the option compare equal.
+    assert!(
+        !ExperimentConfig::parse(&toy_text(), Path::new("t.toml"))
+            .unwrap()
+            .to_toml()
+            .contains("uniform_residual")
+    );
+}
