@@ -311,8 +311,12 @@ pub struct TrainSection {
     /// (`explorllm grasp-fit`) finds where a letter holds in 0.94–0.98 of
     /// scenes, the same network in RL, and a hold head fitted to the run's
     /// own picks, no better than a random point (0.53): the run's picks lie
-    /// where the actor and the exploration policy put them
-    /// (docs/results/sh-research). Not the paper's method; absent = 0.
+    /// where the actor and the exploration policy put them. Measured at 0.3
+    /// (SH, seeds 0 and 1, with and without `rotation_augment`,
+    /// docs/results/sh-research): the mode stayed level and the critic's
+    /// best point on the R and the V held in 0.58–0.72 of scenes (grasp-fit
+    /// 0.92), so the coverage is not what the RL critic lacks. Not the
+    /// paper's method; absent = 0.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub uniform_residual: Option<f64>,
 }
