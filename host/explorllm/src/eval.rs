@@ -722,6 +722,47 @@ pub enum EvalSource<'a> {
     Config(&'a std::path::Path),
 }
 
+/// The flags of `req` that do not go together, refused before any config
+/// or plugin is loaded.
+fn check_flags(req: &EvalRequest) -> Result<()> {
+    if req.sample_after_miss
+        && (req.method == Method::Cap
+            || req.stochastic
+            || req.critic_grid.is_some()
+            || req.critic_samples.is_some())
+    {
+        return Err(Error::Usage(
+            "--sample-after-miss samples the agent's own actor after a missed pick and takes \
+             its mode otherwise: it goes with the agent, socratic and inner-monologue modes \
+             (not cap), without --stochastic, --critic-grid or --critic-samples"
+                .into(),
+        ));
+    }
+    if req.critic_grid.is_some() || req.critic_samples.is_some() {
+        if req.method == Method::Cap || req.stochastic {
+            return Err(Error::Usage(
+                "--critic-grid and --critic-samples choose the learner's residual \
+                 deterministically: they go with the agent, socratic and inner-monologue modes, \
+                 without --stochastic"
+                    .into(),
+            ));
+        }
+        if req.critic_grid.is_some() && req.critic_samples.is_some() {
+            return Err(Error::Usage(
+                "--critic-grid and --critic-samples are two candidate sets for the critic: pass one"
+                    .into(),
+            ));
+        }
+    }
+    if let Some(g) = req.critic_grid {
+        crate::critic_select::check_grid(g).map_err(|e| Error::Usage(format!("--critic-{e}")))?;
+    }
+    if req.critic_samples == Some(0) {
+        return Err(Error::Usage("--critic-samples must be at least 1".into()));
+    }
+    Ok(())
+}
+
 /// Evaluates a checkpoint (or, for CaP, just a config's policy).
 pub fn eval_request(
     source: EvalSource<'_>,
@@ -731,6 +772,7 @@ pub fn eval_request(
     use crate::checkpoint;
     use crate::config::ExperimentConfig;
     use crate::train::{LoopState, build_env, build_learner, method_name};
+    check_flags(req)?;
     let (config, config_path, loaded) = match source {
         EvalSource::Checkpoint(p) => {
             let dir = checkpoint::resolve(p)?;
@@ -779,41 +821,6 @@ pub fn eval_request(
         sample_after_miss: req.sample_after_miss,
     };
     let mut learner: Option<Box<dyn explorllm_api::Algorithm>> = None;
-    if req.sample_after_miss
-        && (req.method == Method::Cap
-            || req.stochastic
-            || req.critic_grid.is_some()
-            || req.critic_samples.is_some())
-    {
-        return Err(Error::Usage(
-            "--sample-after-miss samples the agent's own actor after a missed pick and takes \
-             its mode otherwise: it goes with the agent, socratic and inner-monologue modes \
-             (not cap), without --stochastic, --critic-grid or --critic-samples"
-                .into(),
-        ));
-    }
-    if req.critic_grid.is_some() || req.critic_samples.is_some() {
-        if req.method == Method::Cap || req.stochastic {
-            return Err(Error::Usage(
-                "--critic-grid and --critic-samples choose the learner's residual \
-                 deterministically: they go with the agent, socratic and inner-monologue modes, \
-                 without --stochastic"
-                    .into(),
-            ));
-        }
-        if req.critic_grid.is_some() && req.critic_samples.is_some() {
-            return Err(Error::Usage(
-                "--critic-grid and --critic-samples are two candidate sets for the critic: pass one"
-                    .into(),
-            ));
-        }
-    }
-    if let Some(g) = req.critic_grid {
-        crate::critic_select::check_grid(g).map_err(|e| Error::Usage(format!("--critic-{e}")))?;
-    }
-    if req.critic_samples == Some(0) {
-        return Err(Error::Usage("--critic-samples must be at least 1".into()));
-    }
     if req.method != Method::Cap {
         let c = loaded.as_ref().ok_or_else(|| {
             Error::Usage(format!(
