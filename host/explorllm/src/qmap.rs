@@ -90,8 +90,9 @@ pub struct QmapScene {
     pub mode_graspable: bool,
     /// Whether the cup would hold at the critic's best residual.
     pub best_graspable: bool,
-    /// With a hold head (`pick_hold_coef`): whether the cup would hold at
-    /// the grid residual the head rates likeliest to hold.
+    /// With a hold head (`pick_hold_coef`) or a grasp critic
+    /// (`grasp_critic_coef`): whether the cup would hold at the grid
+    /// residual it rates likeliest to hold.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub hold_best_graspable: Option<bool>,
     /// Fraction of the grid where the cup would hold.
@@ -111,7 +112,7 @@ pub struct QmapLetter {
     pub mode_graspable: f64,
     /// Fraction in which the critic's best grid point is graspable.
     pub best_graspable: f64,
-    /// With a hold head: fraction in which its likeliest grid point is graspable.
+    /// With a hold head or a grasp critic: fraction in which its likeliest grid point is graspable.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub hold_best_graspable: Option<f64>,
     /// Mean σ of the residual (both axes), pixels.
@@ -579,7 +580,7 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
         ];
         let mode_graspable = holds(mode_px[0], mode_px[1]);
         let best_graspable = grasp[best_i];
-        // The hold head's likeliest grid point (its last row is the mode's).
+        // The hold head's or the grasp critic's likeliest grid point (its last row is the mode's).
         let hold_best_graspable = p.hold[..p.hold.len().min(g * g)]
             .iter()
             .enumerate()

@@ -10,7 +10,7 @@
 //! ([`Algorithm::save_state`](explorllm_api::Algorithm::save_state)) both
 //! parts are joined: magic, manifest length, manifest, safetensors bytes.
 
-use crate::adam::ScalarAdam;
+use crate::adam::{Adam, ScalarAdam};
 use crate::buffer::BufferParts;
 use crate::config::SacConfig;
 use crate::error::RlError;
@@ -96,6 +96,11 @@ pub struct Manifest {
     pub residual_ent: Option<ResidualEnt>,
     /// Adam steps of the actor and the critic.
     pub adam_steps: [u64; 2],
+    /// Adam steps of the grasp critic, when the configuration has one
+    /// (`grasp_critic_coef` > 0); absent otherwise, and in checkpoints
+    /// written before the option existed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grasp_adam_steps: Option<u64>,
     /// Generators: act, update, sample.
     pub rng: [RngState; 3],
     /// Names of the arrays, in order.
@@ -149,26 +154,56 @@ fn params_to(arrays: &mut Arrays, set: &ParamSet) -> Result<(), RlError> {
     Ok(())
 }
 
+/// Every parameter set of `sac`: actor, critic, target critic and, with
+/// one, the grasp critic (in the order of their arrays).
+fn param_sets(sac: &Sac) -> Vec<&ParamSet> {
+    let mut v = vec![&sac.actor_params, &sac.critic_params, &sac.target_params];
+    v.extend(sac.grasp.as_ref().map(|g| &g.params));
+    v
+}
+
+/// Every optimiser of `sac` with the name of its `adam.<group>.*` arrays.
+fn optimizers(sac: &Sac) -> Vec<(&'static str, &Adam)> {
+    let mut v = vec![("actor", &sac.actor_opt), ("critic", &sac.critic_opt)];
+    v.extend(sac.grasp.as_ref().map(|g| ("grasp", &g.opt)));
+    v
+}
+
+/// As [`optimizers`], mutable.
+fn optimizers_mut(sac: &mut Sac) -> Vec<&mut Adam> {
+    let mut v = vec![&mut sac.actor_opt, &mut sac.critic_opt];
+    v.extend(sac.grasp.as_mut().map(|g| &mut g.opt));
+    v
+}
+
+/// Every encoder with batch-norm statistics a state may hold, with the
+/// name of its `bn.<net>` array.
+fn encoders(sac: &Sac) -> Vec<(&'static str, &Encoder)> {
+    let mut v = vec![
+        ("actor", &sac.actor.encoder),
+        ("critic", &sac.critic.encoder),
+        ("critic_target", &sac.critic_target.encoder),
+    ];
+    v.extend(sac.grasp.as_ref().map(|g| ("grasp", &g.net.encoder)));
+    v
+}
+
 fn encode(sac: &Sac) -> Result<(Manifest, Vec<u8>), RlError> {
     let mut a = Arrays {
         names: Vec::new(),
         bytes: Vec::new(),
     };
-    params_to(&mut a, &sac.actor_params)?;
-    params_to(&mut a, &sac.critic_params)?;
-    params_to(&mut a, &sac.target_params)?;
-    for (group, opt) in [("actor", &sac.actor_opt), ("critic", &sac.critic_opt)] {
+    for set in param_sets(sac) {
+        params_to(&mut a, set)?;
+    }
+    for (group, opt) in optimizers(sac) {
         for (i, (m, v)) in opt.m.iter().zip(&opt.v).enumerate() {
             a.f32(format!("adam.{group}.{i}.m"), vec![m.len()], m);
             a.f32(format!("adam.{group}.{i}.v"), vec![v.len()], v);
         }
     }
-    for (net, stats) in [
-        ("actor", sac.actor.encoder.running()),
-        ("critic", sac.critic.encoder.running()),
-        ("critic_target", sac.critic_target.encoder.running()),
-    ] {
-        if let Some(s) = stats {
+    for (net, enc) in encoders(sac) {
+        if let Some(s) = enc.running() {
             a.f32(format!("bn.{net}"), vec![2 * (6 + 12)], &s.to_vec());
         }
     }
@@ -218,6 +253,7 @@ fn encode(sac: &Sac) -> Result<(Manifest, Vec<u8>), RlError> {
             ent_adam: [opt.t, opt.m.to_bits(), opt.v.to_bits()],
         }),
         adam_steps: [sac.actor_opt.t, sac.critic_opt.t],
+        grasp_adam_steps: sac.grasp.as_ref().map(|g| g.opt.t),
         rng: [
             RngState::of(&sac.rng_act),
             RngState::of(&sac.rng_update),
@@ -455,8 +491,20 @@ fn apply(sac: &mut Sac, manifest: &Manifest, tensors: &[u8]) -> Result<(), RlErr
     };
 
     // Decode everything first; only then touch the learner.
+    let grasp_steps = match (manifest.grasp_adam_steps, sac.grasp.is_some()) {
+        (None, false) => None,
+        (Some(t), true) => Some(t),
+        (have, _) => {
+            return Err(RlError::Checkpoint(format!(
+                "the manifest {} the grasp critic's optimiser steps but its configuration has \
+                 grasp_critic_coef = {}; the manifest was changed by hand: restore it",
+                if have.is_some() { "has" } else { "lacks" },
+                sac.cfg.grasp_critic_coef
+            )));
+        }
+    };
     let mut param_values = Vec::new();
-    for set in [&sac.actor_params, &sac.critic_params, &sac.target_params] {
+    for set in param_sets(sac) {
         let mut vals = Vec::new();
         for (name, var) in set.entries() {
             vals.push(f32s(&st, name, var.dims())?);
@@ -464,7 +512,7 @@ fn apply(sac: &mut Sac, manifest: &Manifest, tensors: &[u8]) -> Result<(), RlErr
         param_values.push(vals);
     }
     let mut moments = Vec::new();
-    for (group, opt) in [("actor", &sac.actor_opt), ("critic", &sac.critic_opt)] {
+    for (group, opt) in optimizers(sac) {
         let mut mv = Vec::new();
         for (i, m) in opt.m.iter().enumerate() {
             mv.push((
@@ -475,15 +523,8 @@ fn apply(sac: &mut Sac, manifest: &Manifest, tensors: &[u8]) -> Result<(), RlErr
         moments.push(mv);
     }
     let mut bn = Vec::new();
-    for (net, has) in [
-        ("actor", sac.actor.encoder.running().is_some()),
-        ("critic", sac.critic.encoder.running().is_some()),
-        (
-            "critic_target",
-            sac.critic_target.encoder.running().is_some(),
-        ),
-    ] {
-        bn.push(if has {
+    for (net, enc) in encoders(sac) {
+        bn.push(if enc.running().is_some() {
             Some(BnStats::from_slice(&f32s(&st, &format!("bn.{net}"), &[36])?).expect("36 values"))
         } else {
             None
@@ -511,18 +552,12 @@ fn apply(sac: &mut Sac, manifest: &Manifest, tensors: &[u8]) -> Result<(), RlErr
     ];
 
     // Apply.
-    for (set, vals) in [&sac.actor_params, &sac.critic_params, &sac.target_params]
-        .into_iter()
-        .zip(param_values)
-    {
+    for (set, vals) in param_sets(sac).into_iter().zip(param_values) {
         for ((_, var), v) in set.entries().iter().zip(vals) {
             var.set(&Tensor::from_vec(v, var.shape(), var.device())?)?;
         }
     }
-    for (opt, mv) in [&mut sac.actor_opt, &mut sac.critic_opt]
-        .into_iter()
-        .zip(moments)
-    {
+    for (opt, mv) in optimizers_mut(sac).into_iter().zip(moments) {
         for (i, (m, v)) in mv.into_iter().enumerate() {
             opt.m[i] = m;
             opt.v[i] = v;
@@ -530,6 +565,9 @@ fn apply(sac: &mut Sac, manifest: &Manifest, tensors: &[u8]) -> Result<(), RlErr
     }
     sac.actor_opt.t = manifest.adam_steps[0];
     sac.critic_opt.t = manifest.adam_steps[1];
+    if let (Some(g), Some(t)) = (sac.grasp.as_mut(), grasp_steps) {
+        g.opt.t = t;
+    }
     for (enc, s) in encoders_mut(sac).into_iter().zip(bn) {
         if let (Some(dst), Some(s)) = (enc.running_mut(), s) {
             *dst = s;
@@ -564,7 +602,7 @@ fn apply(sac: &mut Sac, manifest: &Manifest, tensors: &[u8]) -> Result<(), RlErr
 /// it as an evaluation-only state.
 pub fn strip_training_state(sac: &mut Sac) {
     sac.buffer.clear();
-    for opt in [&mut sac.actor_opt, &mut sac.critic_opt] {
+    for opt in optimizers_mut(sac) {
         opt.t = 0;
         for m in opt.m.iter_mut().chain(opt.v.iter_mut()) {
             m.iter_mut().for_each(|x| *x = 0.0);
@@ -573,13 +611,15 @@ pub fn strip_training_state(sac: &mut Sac) {
 }
 
 /// The encoders whose batch-norm statistics a state holds, in the order of
-/// their `bn.actor`, `bn.critic`, `bn.critic_target` arrays.
-fn encoders_mut(sac: &mut Sac) -> [&mut Encoder; 3] {
-    [
+/// [`encoders`] (`bn.actor`, `bn.critic`, `bn.critic_target`, `bn.grasp`).
+fn encoders_mut(sac: &mut Sac) -> Vec<&mut Encoder> {
+    let mut v = vec![
         &mut sac.actor.encoder,
         &mut sac.critic.encoder,
         &mut sac.critic_target.encoder,
-    ]
+    ];
+    v.extend(sac.grasp.as_mut().map(|g| &mut g.net.encoder));
+    v
 }
 
 /// Replaces the networks of `sac` (actor, critic, target critic and their
@@ -601,9 +641,9 @@ fn encoders_mut(sac: &mut Sac) -> [&mut Encoder; 3] {
 /// Every state is checked (format, configuration, SHA-256, shapes) before
 /// `sac` is touched; on error `sac` is unchanged.
 pub fn average_into(sac: &mut Sac, others: &[&[u8]]) -> Result<(), RlError> {
-    let sets = [&sac.actor_params, &sac.critic_params, &sac.target_params];
+    let sets = param_sets(sac);
     let mut sums: Vec<Vec<Vec<f64>>> = Vec::new();
-    for set in sets {
+    for set in &sets {
         let mut s = Vec::new();
         for (_, var) in set.entries() {
             let v = var.as_tensor().flatten_all()?.to_vec1::<f32>()?;
@@ -611,14 +651,10 @@ pub fn average_into(sac: &mut Sac, others: &[&[u8]]) -> Result<(), RlError> {
         }
         sums.push(s);
     }
-    let encoders = [
-        &sac.actor.encoder,
-        &sac.critic.encoder,
-        &sac.critic_target.encoder,
-    ];
-    let mut bn_sums: Vec<Option<Vec<f64>>> = encoders
+    let nets = encoders(sac);
+    let mut bn_sums: Vec<Option<Vec<f64>>> = nets
         .iter()
-        .map(|e| {
+        .map(|(_, e)| {
             e.running()
                 .map(|r| r.to_vec().into_iter().map(f64::from).collect())
         })
@@ -634,10 +670,7 @@ pub fn average_into(sac: &mut Sac, others: &[&[u8]]) -> Result<(), RlError> {
                 }
             }
         }
-        for (net, acc) in ["actor", "critic", "critic_target"]
-            .iter()
-            .zip(&mut bn_sums)
-        {
+        for ((net, _), acc) in nets.iter().zip(&mut bn_sums) {
             if let Some(acc) = acc {
                 for (a, x) in acc.iter_mut().zip(f32s(&st, &format!("bn.{net}"), &[36])?) {
                     *a += f64::from(x);

@@ -201,6 +201,28 @@ pub struct SacConfig {
     /// `any`.
     #[serde(skip_serializing_if = "HoldLabel::is_any")]
     pub pick_hold_label: HoldLabel,
+    /// Weight λ of the grasp critic in the actor's objective; 0 (the
+    /// default, the paper) builds none. Above 0 the learner keeps a second
+    /// critic of the same architecture as SAC's (its own encoder and twin
+    /// heads, its own Adam at `learning_rate`, no target network) that is
+    /// fitted, at every update, to the hold label of the batch's picks (the
+    /// rows whose observation has nothing in the gripper; the label is
+    /// `pick_hold_label`'s) by least squares, as `explorllm grasp-fit` fits
+    /// the critic to labelled picks, so `min(G₁, G₂)(s, a)` estimates the
+    /// probability that the pick holds. The actor's objective on those rows
+    /// gains `− λ · min(G₁, G₂)(s, a)`, `a ~ π(·|s)`: J_π = E[α log π −
+    /// min Qᵢ − λ·[pick]·min Gᵢ]. `explorllm qmap` reads it where it reads
+    /// the hold head. Why: on labelled picks the critic finds where a letter
+    /// holds in 0.94–0.98 of held-out scenes, while the RL critic and the
+    /// hold head that shares its layers (`pick_hold_coef`) rank residuals
+    /// near chance (`docs/results/sh-research/README.md`); a network of its
+    /// own gets grasp-fit's signal without Q's targets in its layers and
+    /// without its loss in Q's. The update costs about one more critic
+    /// forward and backward. Not the paper's method; attention network only;
+    /// it replaces the hold head (the two together are refused). Left out
+    /// of the manifest when 0.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub grasp_critic_coef: f64,
     /// The observations carry the miss memory
     /// ([`explorllm_api::AgentObservation::missed`]: per object whether its
     /// last pick in this scene missed, and that pick's residual), and each
@@ -252,6 +274,7 @@ impl Default for SacConfig {
             rotation_augment: false,
             pick_hold_coef: 0.0,
             pick_hold_label: HoldLabel::Any,
+            grasp_critic_coef: 0.0,
             miss_memory: false,
             adam_beta1: 0.9,
             adam_beta2: 0.999,
@@ -372,10 +395,35 @@ impl SacConfig {
                 self.pick_hold_coef
             ));
         }
-        if self.pick_hold_coef == 0.0 && !self.pick_hold_label.is_any() {
+        if !(self.grasp_critic_coef.is_finite() && self.grasp_critic_coef >= 0.0) {
+            return Err(format!(
+                "grasp_critic_coef must be 0 (off) or positive, got {}",
+                self.grasp_critic_coef
+            ));
+        }
+        if self.pick_hold_coef > 0.0 && self.grasp_critic_coef > 0.0 {
+            return Err(format!(
+                "pick_hold_coef = {} and grasp_critic_coef = {} ask for the hold head on \
+                 Q's layers and for the grasp critic, its version on a network of its own: \
+                 choose one and set the other to 0",
+                self.pick_hold_coef, self.grasp_critic_coef
+            ));
+        }
+        if self.pick_hold_coef == 0.0
+            && self.grasp_critic_coef == 0.0
+            && !self.pick_hold_label.is_any()
+        {
             return Err(
-                "pick_hold_label chooses the hold head's label, and there is no hold head \
-                 with pick_hold_coef = 0: set pick_hold_coef above 0 or drop pick_hold_label"
+                "pick_hold_label chooses the label of the hold head or the grasp critic, and \
+                 there is neither with pick_hold_coef = 0 and grasp_critic_coef = 0: set one \
+                 of them above 0 or drop pick_hold_label"
+                    .into(),
+            );
+        }
+        if self.grasp_critic_coef > 0.0 && !matches!(self.policy, PolicyKind::Attention { .. }) {
+            return Err(
+                "grasp_critic_coef reads the gripper's in-hand flags of the attention \
+                 observation: it needs the attention policy; set it to 0 for an MLP policy"
                     .into(),
             );
         }

@@ -65,7 +65,18 @@ pub struct Sac {
     /// Gradient steps taken.
     pub(crate) updates: u64,
     pub(crate) seed: u64,
+    /// The grasp critic, when [`SacConfig::grasp_critic_coef`] > 0.
+    pub(crate) grasp: Option<GraspCritic>,
     path: KernelPath,
+}
+
+/// The grasp critic ([`SacConfig::grasp_critic_coef`]): a critic of SAC's
+/// architecture fitted to the hold labels of picks, with its parameters
+/// (names under `grasp.`) and its optimiser.
+pub(crate) struct GraspCritic {
+    pub(crate) net: Critic,
+    pub(crate) params: ParamSet,
+    pub(crate) opt: Adam,
 }
 
 /// The parts of the soft Bellman error of a sampled batch
@@ -127,7 +138,9 @@ pub struct Probe {
     pub q2: Vec<f32>,
     /// With a hold head ([`SacConfig::pick_hold_coef`]): the probability
     /// that each probed action leaves an object in the gripper, the mean of
-    /// the two heads' (empty without one).
+    /// the two heads'; with a grasp critic ([`SacConfig::grasp_critic_coef`])
+    /// its `min(G₁, G₂)` clamped to [0, 1], what the actor follows; empty
+    /// with neither.
     pub hold: Vec<f32>,
 }
 
@@ -382,6 +395,34 @@ impl Sac {
             cfg.adam_beta2,
             cfg.adam_eps,
         );
+        // The grasp critic draws its initial weights from a generator of its
+        // own, so the other networks are the same with and without it.
+        let grasp = if cfg.grasp_critic_coef > 0.0 {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x6A5B_C817);
+            let mut params = ParamSet::default();
+            let net = Critic::new(
+                &mut Init {
+                    set: &mut params,
+                    rng: &mut rng,
+                    prefix: "grasp.".into(),
+                },
+                spec,
+                &cfg.net_arch,
+                a,
+                false,
+                path,
+            )?;
+            let opt = Adam::new(
+                &params,
+                cfg.learning_rate,
+                cfg.adam_beta1,
+                cfg.adam_beta2,
+                cfg.adam_eps,
+            );
+            Some(GraspCritic { net, params, opt })
+        } else {
+            None
+        };
         let buffer = ReplayBuffer::new(Self::layout_of(&cfg), a, cfg.buffer_size);
         let fresh_adam = || ScalarAdam {
             t: 0,
@@ -408,6 +449,7 @@ impl Sac {
             steps: 0,
             updates: 0,
             seed,
+            grasp,
             path,
         })
     }
@@ -583,6 +625,23 @@ impl Sac {
                 .collect();
             q1 = h1.q;
             q2 = h2.q;
+            if let Some(g) = self.grasp.as_mut() {
+                let fg = g
+                    .net
+                    .features(&batch, Mode::Eval)?
+                    .detach()
+                    .flatten_all()?
+                    .to_vec1::<f32>()?;
+                let repeated: Vec<f32> = fg.iter().copied().cycle().take(fg.len() * n).collect();
+                let x = concat_rows(&repeated, &flat, n)?;
+                let [(g1, _), (g2, _)] = g.net.q_values(&x)?;
+                // What the actor follows: the smaller estimate, as a probability.
+                hold = g1
+                    .iter()
+                    .zip(&g2)
+                    .map(|(a, b)| a.min(*b).clamp(0.0, 1.0))
+                    .collect();
+            }
         }
         Ok(Probe {
             mu: head.mu,
@@ -855,19 +914,25 @@ impl Sac {
         }
         // The hold head: J_hold = c · Σᵢ mean over rows that held nothing of
         // BCE(σ(logitᵢ), label), the label read off the next observation.
+        // The same labels teach the grasp critic.
+        let labels = match objects {
+            Some(objects) if self.cfg.pick_hold_coef > 0.0 || self.grasp.is_some() => {
+                Some(obs::hold_labels(
+                    &obs_floats,
+                    &next_floats,
+                    n,
+                    objects,
+                    mm,
+                    self.cfg.pick_hold_label,
+                ))
+            }
+            _ => None,
+        };
         let mut hold_metrics = Vec::new();
         let (mut dh1, mut dh2) = (Vec::new(), Vec::new());
         if self.cfg.pick_hold_coef > 0.0
-            && let Some(objects) = objects
+            && let Some(labels) = &labels
         {
-            let labels = obs::hold_labels(
-                &obs_floats,
-                &next_floats,
-                n,
-                objects,
-                mm,
-                self.cfg.pick_hold_label,
-            );
             let rows = labels.iter().flatten().count();
             let coef = self.cfg.pick_hold_coef as f32;
             let (mut loss, mut correct, mut held) = (0.0f64, 0usize, 0usize);
@@ -925,6 +990,18 @@ impl Sac {
         )?;
         self.critic_opt.step(&self.critic_params, &grads)?;
 
+        // The grasp critic's forward on the batch, kept for the actor's term
+        // and for its own update after the actor's step (so the actor
+        // follows it as it was before this update, as it follows Q).
+        let grasp_forward = match (&self.grasp, &labels) {
+            (Some(g), Some(_)) => {
+                let (f, st) = g.net.features_stats(&obs, Mode::Train)?;
+                let fg = f.detach().flatten_all()?.to_vec1::<f32>()?;
+                Some((f, st, fg))
+            }
+            _ => None,
+        };
+
         // Actor: J_π = E[α log π(a|s) − min Qᵢ(s, a)], a ~ π(·|s) reparameterised (eq. 7/12).
         let fc2 = self
             .critic
@@ -959,6 +1036,41 @@ impl Sac {
                 d_action[r * a + j] = dxa[r * cols + width + j] + dxb[r * cols + width + j];
             }
         }
+        // The grasp critic's term on pick rows: − λ · min Gᵢ(s, a).
+        let mut grasp_metrics = Vec::new();
+        if let (Some(g), Some(labels), Some((_, _, fg))) = (&self.grasp, &labels, &grasp_forward) {
+            let lambda = self.cfg.grasp_critic_coef as f32;
+            let gw = fg.len() / n;
+            let x = concat_rows(fg, &a_pi, n)?;
+            let [(p1, pt1), (p2, pt2)] = g.net.q_values(&x)?;
+            let (mut h1, mut h2) = (vec![0.0f32; n], vec![0.0f32; n]);
+            let (mut sum, mut picks) = (0.0f64, 0usize);
+            for r in (0..n).filter(|&r| labels[r].is_some()) {
+                let m = p1[r].min(p2[r]);
+                actor_loss -= f64::from(lambda * m) / n as f64;
+                sum += f64::from(m);
+                picks += 1;
+                if p1[r] <= p2[r] {
+                    h1[r] = -lambda * inv_n;
+                } else {
+                    h2[r] = -lambda * inv_n;
+                }
+            }
+            let (dxa, dxb) = rayon::join(
+                || g.net.q_backward_input(0, &pt1, h1),
+                || g.net.q_backward_input(1, &pt2, h2),
+            );
+            let (dxa, dxb) = (dxa?, dxb?);
+            let gcols = gw + a;
+            for r in 0..n {
+                for j in 0..a {
+                    d_action[r * a + j] += dxa[r * gcols + gw + j] + dxb[r * gcols + gw + j];
+                }
+            }
+            if picks > 0 {
+                grasp_metrics.push(("grasp_actor".to_string(), sum / picks as f64));
+            }
+        }
         let d_log_prob = vec![alpha * inv_n; n];
         let d_log_prob_res = vec![alpha_res * inv_n; if tail > 0 { n } else { 0 }];
         let (dmu, dls) = squash_rows_backward_split(
@@ -983,6 +1095,62 @@ impl Sac {
             )?;
         }
         self.actor_opt.step(&self.actor_params, &grads)?;
+
+        // The grasp critic: J_G = ½ Σᵢ mean over pick rows of (Gᵢ(s, a) − label)²,
+        // grasp-fit's least squares on the stored actions.
+        if let (Some(g), Some(labels), Some((f, st, fg))) =
+            (self.grasp.as_mut(), &labels, grasp_forward)
+        {
+            let gw = fg.len() / n;
+            let rows = labels.iter().flatten().count();
+            if rows > 0 {
+                let x = concat_rows(&fg, &actions, n)?;
+                let [(g1, t1), (g2, t2)] = g.net.q_values(&x)?;
+                let (mut d1, mut d2) = (vec![0.0f32; n], vec![0.0f32; n]);
+                let (mut loss, mut correct, mut held) = (0.0f64, 0usize, 0usize);
+                for (r, label) in labels.iter().enumerate() {
+                    let Some(y) = *label else { continue };
+                    held += usize::from(y > 0.5);
+                    for (v, d) in [(g1[r], &mut d1[r]), (g2[r], &mut d2[r])] {
+                        let e = v - y;
+                        loss += 0.5 * f64::from(e * e);
+                        correct += usize::from((v > 0.5) == (y > 0.5));
+                        *d = e / rows as f32;
+                    }
+                }
+                let net = &g.net;
+                let (r1, r2) = rayon::join(
+                    || -> candle_core::Result<_> {
+                        let mut gr = Grads::new();
+                        Ok((net.q_backward(0, &t1, d1, &[], &mut gr)?, gr))
+                    },
+                    || -> candle_core::Result<_> {
+                        let mut gr = Grads::new();
+                        Ok((net.q_backward(1, &t2, d2, &[], &mut gr)?, gr))
+                    },
+                );
+                let ((dx1, mut grads), (dx2, grads2)) = (r1?, r2?);
+                grads.extend(grads2);
+                let cols = gw + a;
+                let mut d_feat = vec![0.0f32; n * gw];
+                for r in 0..n {
+                    for c in 0..gw {
+                        d_feat[r * gw + c] = dx1[r * cols + c] + dx2[r * cols + c];
+                    }
+                }
+                encoder_grads(&f, d_feat, &g.params, true, &mut grads)?;
+                g.opt.step(&g.params, &grads)?;
+                grasp_metrics.extend([
+                    ("grasp_loss".to_string(), loss / rows as f64),
+                    (
+                        "grasp_accuracy".to_string(),
+                        correct as f64 / (2 * rows) as f64,
+                    ),
+                    ("grasp_rate".to_string(), held as f64 / rows as f64),
+                ]);
+            }
+            g.net.apply_stats(st.as_ref());
+        }
 
         // Target critic: θ̄ ← τθ + (1 − τ)θ̄; batch-norm statistics copied.
         if gradient_step.is_multiple_of(self.cfg.target_update_interval) {
@@ -1013,6 +1181,7 @@ impl Sac {
         ];
         metrics.extend(residual_metrics);
         metrics.extend(hold_metrics);
+        metrics.extend(grasp_metrics);
         Ok(metrics)
     }
 

@@ -417,6 +417,12 @@ fn resume_from_checkpoint_equals_an_uninterrupted_run() -> Result<()> {
         crop_keypoints: true,
         ..attention_cfg()
     })?;
+    // The grasp critic: parameters, optimiser and statistics of its own.
+    resume_equals_uninterrupted(SacConfig {
+        grasp_critic_coef: 1.0,
+        pick_hold_label: HoldLabel::Instructed,
+        ..attention_cfg()
+    })?;
     // The miss memory, with the turns and the hold head that read its rows.
     resume_equals_uninterrupted(SacConfig {
         miss_memory: true,
@@ -671,6 +677,123 @@ fn pick_hold_head_learns_which_actions_hold() -> Result<()> {
     let back: SacConfig = toml::from_str(&toml::to_string(&instructed)?)?;
     assert_eq!(back, instructed);
     assert!(toml::to_string(&instructed)?.contains("pick_hold_label = \"instructed\""));
+    Ok(())
+}
+
+/// `grasp_critic_coef` fits a network of its own to the picks' hold labels
+/// (here a function of the residual, learned far above chance) and leaves
+/// Q alone: an update from the same start leaves Q's parameters as they
+/// are without the grasp critic, and the actor's not. The
+/// probe reads it as a probability; it is refused beside the hold head and
+/// for the MLP policy, and stays out of the manifest when 0.
+#[test]
+fn grasp_critic_learns_which_actions_hold_and_leaves_q_alone() -> Result<()> {
+    let cfg = SacConfig {
+        batch_size: 32,
+        buffer_size: 512,
+        grasp_critic_coef: 1.0,
+        ..attention_cfg()
+    };
+    let mut sac = Sac::new(cfg.clone(), 3)?;
+    fill_picks(&mut sac, 512, 5)?;
+    let first = sac.train(1)?;
+    let acc0 = metric(&first, "grasp_accuracy").expect("grasp_accuracy is reported");
+    let rate = metric(&first, "grasp_rate").expect("grasp_rate is reported");
+    assert!((0.2..0.8).contains(&rate), "label rate {rate}");
+    assert!(
+        metric(&first, "grasp_actor").is_some(),
+        "grasp_actor is reported"
+    );
+    let mut last = Vec::new();
+    for _ in 0..60 {
+        let m = sac.train(10)?;
+        last.push(metric(&m, "grasp_accuracy").expect("grasp_accuracy"));
+    }
+    let tail: f64 = last[last.len() - 5..].iter().sum::<f64>() / 5.0;
+    assert!(
+        tail > 0.9,
+        "the grasp critic did not learn a threshold on the residual: accuracy {acc0} -> {tail}"
+    );
+    // It ranks the residual as the label does: holding (x > 0) above missing.
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let mut o = random_observation(&mut rng, 6);
+    o.in_hand = vec![0.0; 6];
+    let at = |x: f32| {
+        let mut a = vec![0.0f32; ACTION_DIM];
+        a[ACTION_DIM - 2] = x;
+        a
+    };
+    let p = sac.probe(&o, &[at(-0.8), at(0.8)])?;
+    assert_eq!(p.hold.len(), 2);
+    assert!(
+        p.hold.iter().all(|h| (0.0..=1.0).contains(h)),
+        "{:?}",
+        p.hold
+    );
+    assert!(p.hold[1] > p.hold[0] + 0.3, "{:?}", p.hold);
+
+    // One update from the same start: the critic's step comes before the
+    // actor's, so Q's parameters after it are the same with and without
+    // the grasp critic (its gradient stays out of Q's layers), while the
+    // actor's differ (its term reaches the actor).
+    let one = |coef: f64| -> Result<_> {
+        let mut sac = Sac::new(
+            SacConfig {
+                grasp_critic_coef: coef,
+                ..cfg.clone()
+            },
+            3,
+        )?;
+        fill_picks(&mut sac, 512, 5)?;
+        let m = sac.train(1)?;
+        assert_eq!(metric(&m, "grasp_loss").is_some(), coef > 0.0);
+        Ok((
+            values(sac.critic_parameters())?,
+            values(sac.actor_parameters())?,
+        ))
+    };
+    let (none, on) = (one(0.0)?, one(1.0)?);
+    assert!(none.0 == on.0, "the grasp critic changed Q's parameters");
+    assert!(none.1 != on.1, "the grasp critic did not reach the actor");
+
+    let e = SacConfig {
+        pick_hold_coef: 0.1,
+        ..cfg.clone()
+    }
+    .validate()
+    .unwrap_err();
+    assert!(
+        e.contains("pick_hold_coef") && e.contains("grasp_critic_coef"),
+        "{e}"
+    );
+    let mlp = SacConfig {
+        policy: PolicyKind::Mlp { obs_dim: 4 },
+        action_dim: 2,
+        grasp_critic_coef: 1.0,
+        ..SacConfig::default()
+    };
+    let e = mlp.validate().unwrap_err();
+    assert!(
+        e.contains("grasp_critic_coef") && e.contains("attention"),
+        "{e}"
+    );
+    for bad in [-1.0, f64::NAN] {
+        let e = SacConfig {
+            grasp_critic_coef: bad,
+            ..attention_cfg()
+        }
+        .validate()
+        .unwrap_err();
+        assert!(e.contains("grasp_critic_coef"), "{e}");
+    }
+    let instructed = SacConfig {
+        pick_hold_label: HoldLabel::Instructed,
+        ..cfg.clone()
+    };
+    instructed.validate().map_err(anyhow::Error::msg)?;
+    let back: SacConfig = toml::from_str(&toml::to_string(&instructed)?)?;
+    assert_eq!(back, instructed);
+    assert!(!toml::to_string(&SacConfig::default())?.contains("grasp_critic_coef"));
     Ok(())
 }
 
