@@ -7,9 +7,9 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 
-use explorllm::Registry;
 use explorllm::config::{InitName, SplitName, TaskName};
 use explorllm::eval::{DetectorChoice, EvalRequest, EvalSource, Method, eval_request};
+use explorllm::{PluginSpec, Registry};
 
 /// Arguments of `explorllm eval`.
 #[derive(clap::Args, Debug)]
@@ -78,6 +78,14 @@ pub struct EvalArgs {
     /// line as `sim_settings`. Not the paper's protocol.
     #[arg(long, value_name = "TOML", default_value = "")]
     pub sim_settings: String,
+    /// The exploration policy for this evaluation, in place of the run
+    /// config's [policy] plugin: `wasm:PATH` (relative to the working
+    /// directory) or `builtin:NAME`. For an agent kept on another machine,
+    /// whose config names the policy by its absolute path there, e.g.
+    /// `--mode cap --policy wasm:runs/policies/sh/selected.wasm`. Recorded
+    /// in the JSON line as `policy`.
+    #[arg(long, value_name = "PLUGIN", value_parser = parse_policy)]
+    pub policy: Option<PluginSpec>,
     /// Print the JSON line (always printed last; this flag drops the table).
     /// With several checkpoints, one line each.
     #[arg(long)]
@@ -116,6 +124,17 @@ fn parse_split(s: &str) -> Result<SplitName, String> {
         _ => Err("use seen or unseen".into()),
     }
 }
+/// A plugin named on the command line; a relative `wasm:` path is made
+/// absolute against the working directory (in a config it is relative to
+/// the config file).
+fn parse_policy(s: &str) -> Result<PluginSpec, String> {
+    match PluginSpec::parse(s)? {
+        PluginSpec::Wasm(p) if p.is_relative() => std::env::current_dir()
+            .map(|d| PluginSpec::Wasm(d.join(p)))
+            .map_err(|e| format!("cannot read the working directory: {e}")),
+        spec => Ok(spec),
+    }
+}
 pub(crate) fn parse_detector(s: &str) -> Result<DetectorChoice, String> {
     match s {
         "gt" => Ok(DetectorChoice::Gt),
@@ -142,6 +161,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
         critic_samples: args.critic_samples,
         sim_settings: toml::from_str(&args.sim_settings)
             .context("parsing --sim-settings as a TOML table (e.g. 'depth_noise_m = 0.001')")?,
+        policy: args.policy.clone(),
     };
     let registry = Registry::with_builtins();
     let mut trace = match &args.trace {

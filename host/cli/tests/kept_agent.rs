@@ -197,3 +197,46 @@ fn sampling_after_a_miss_keeps_the_mode_until_the_first_miss_and_varies_the_retr
     let err = String::from_utf8_lossy(&e.stderr);
     assert!(err.contains("(not cap)"), "{err}");
 }
+
+/// `eval --policy` points a kept agent at an exploration policy of this
+/// machine: the agent's config names its policy by the absolute path it had
+/// where it was trained, which CaP cannot load elsewhere. With the flag CaP
+/// runs with the given component (a relative path taken from the working
+/// directory), and the JSON line names it; a component that is not there
+/// is refused naming the path.
+#[test]
+fn eval_policy_points_a_kept_agent_at_a_policy_of_this_machine() {
+    use explorllm_runtime::plugins_build::{artifact, ensure_built};
+    ensure_built().expect("the plugins workspace builds");
+    let abs = artifact("policy-scripted");
+    let rel = abs
+        .strip_prefix(repo())
+        .expect("the plugins are built inside the repository");
+    let agent = "docs/results/sh-research/hold01-instructed-seed1/agent";
+    let flag = format!("wasm:{}", rel.display());
+    let stdout = eval_agent(
+        agent,
+        &["--mode", "cap", "--episodes", "2", "--policy", &flag],
+    );
+    let line: serde_json::Value =
+        serde_json::from_str(stdout.lines().last().expect("a JSON line")).unwrap();
+    assert_eq!(line["method"], "CaP", "{line}");
+    assert_eq!(line["episodes"], 2, "{line}");
+    assert_eq!(
+        line["policy"],
+        format!("wasm:{}", repo().join(rel).display()),
+        "{line}"
+    );
+    let e = Command::new(env!("CARGO_BIN_EXE_explorllm"))
+        .args(["eval", agent, "--mode", "cap", "--episodes", "1"])
+        .args(["--policy", "wasm:no/such/policy.wasm"])
+        .current_dir(repo())
+        .output()
+        .unwrap();
+    assert!(!e.status.success());
+    let err = String::from_utf8_lossy(&e.stderr);
+    assert!(
+        err.contains("--policy") && err.contains("no/such/policy.wasm"),
+        "{err}"
+    );
+}

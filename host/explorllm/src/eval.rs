@@ -180,6 +180,11 @@ pub struct EvalReport {
     /// out of the JSON line when empty.
     #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
     pub sim_settings: toml::Table,
+    /// The exploration policy that replaced the run config's `[policy]`
+    /// plugin for this evaluation (`eval --policy`); left out of the JSON
+    /// line when the run's own was used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub policy: Option<String>,
     /// How the picks went: first attempts against retries after a miss
     /// (from the steps of every episode, see [`GraspStats`]).
     #[serde(default)]
@@ -658,6 +663,7 @@ pub fn evaluate(
         critic_grid: None,
         critic_samples: None,
         sim_settings: toml::Table::new(),
+        policy: None,
         grasps: GraspStats::from_trace(&trace),
         wall_s: t0.elapsed().as_secs_f64(),
         trace,
@@ -712,6 +718,13 @@ pub struct EvalRequest {
     /// `depth_noise_m`, `colour_noise`); the simulator refuses a key it does
     /// not know. Empty: the run's own simulator. Training is not affected.
     pub sim_settings: toml::Table,
+    /// The exploration policy plugin for this evaluation, in place of the
+    /// run config's `[policy]` plugin (its settings kept); `None`: the
+    /// run's own. A kept agent's config names its policy by the absolute
+    /// path it had where it was trained; on another machine CaP and the
+    /// planners' fallbacks need it pointed at a policy there. A relative
+    /// `wasm:` path is used as given (relative to the working directory).
+    pub policy: Option<crate::plugins::PluginSpec>,
 }
 
 /// Where `eval` reads its agent and config from.
@@ -786,6 +799,9 @@ pub fn eval_request(
     // The run's own evaluation settings first, then this command's.
     let mut config = config.for_evaluation();
     override_sim_settings(&mut config, &req.sim_settings);
+    if let Some(p) = &req.policy {
+        config.policy.plugin = p.clone();
+    }
     let detector = match req.detector {
         DetectorChoice::Gt => config.detector.clone(),
         DetectorChoice::Pixel => config.eval.detector.clone().ok_or_else(|| {
@@ -801,7 +817,7 @@ pub fn eval_request(
         registry,
         &crate::preflight::eval_slots(req.method, req.detector),
     )
-    .map_err(|e| name_sim_override(e, &req.sim_settings))?;
+    .map_err(|e| name_override(e, req))?;
     let task = explorllm_api::TaskConfig {
         task: req.task.kind(),
         init: req.init.mode(),
@@ -903,6 +919,7 @@ pub fn eval_request(
     let mut set = config.eval.sim_settings.clone();
     set.extend(req.sim_settings.clone());
     rep.sim_settings = set;
+    rep.policy = req.policy.as_ref().map(ToString::to_string);
     Ok(rep)
 }
 
@@ -933,6 +950,25 @@ fn name_sim_override(e: crate::config::ConfigError, overrides: &toml::Table) -> 
             ))
         }
         e => e.into(),
+    }
+}
+
+/// A refusal of a plugin that this command's flags replaced, named by the
+/// flag rather than by the run's config file, which the user did not edit:
+/// the exploration policy of `--policy`, then the simulator settings of
+/// `--sim-settings` ([`name_sim_override`]). Other errors pass through.
+fn name_override(e: crate::config::ConfigError, req: &EvalRequest) -> Error {
+    use crate::config::ConfigError;
+    match (e, &req.policy) {
+        (ConfigError::Plugin { key, error, .. }, Some(spec))
+            if key.starts_with(crate::preflight::Slot::Policy.section()) =>
+        {
+            Error::Usage(format!(
+                "--policy {spec}: {error}; point it at an exploration policy component \
+                 (e.g. wasm:runs/policies/sh/selected.wasm from `explorllm policies generate`)"
+            ))
+        }
+        (e, _) => name_sim_override(e, &req.sim_settings),
     }
 }
 

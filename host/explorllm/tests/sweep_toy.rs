@@ -143,6 +143,7 @@ fn sweep_runs_skips_finished_runs_and_reports() -> anyhow::Result<()> {
         critic_grid: None,
         critic_samples: None,
         sim_settings: toml::Table::new(),
+        policy: None,
     };
     let mut lines = String::new();
     let mut expected = Vec::new();

@@ -106,6 +106,7 @@ fn trains_evaluates_and_beats_plain_rl() -> anyhow::Result<()> {
         critic_grid: None,
         critic_samples: None,
         sim_settings: toml::Table::new(),
+        policy: None,
     };
     let rep = eval_request(EvalSource::Checkpoint(&t.path().join("eps02")), &reg, &req)?;
     assert_eq!(
@@ -911,6 +912,7 @@ fn the_evaluation_trace_is_every_step_and_agrees_with_the_report() -> anyhow::Re
             critic_grid: None,
             critic_samples: None,
             sim_settings: toml::Table::new(),
+            policy: None,
         };
         let rep = eval_request(EvalSource::Checkpoint(&run), &reg, &req)?;
         let tr = &rep.trace;
