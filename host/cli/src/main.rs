@@ -72,7 +72,7 @@ enum BenchCommand {
     /// Simulator steps: random pick/place on object centres, with rendering.
     Env(sim_cmd::BenchEnvArgs),
     /// SAC gradient updates of the full paper network on random data
-    /// (`--keypoints`: with the crop keypoints).
+    /// (`--keypoints`: with the crop keypoints; `--grasp-critic`: with a grasp critic).
     Sac(sac_cmd::BenchSacArgs),
     /// Cost of guarded calls into a Wasm plugin.
     Plugin(plugins_cmd::BenchPluginArgs),

@@ -29,6 +29,10 @@ pub struct BenchSacArgs {
     /// `[algorithm.settings] crop_keypoints` (not the paper's network).
     #[arg(long)]
     keypoints: bool,
+    /// Time the learner with the grasp critic of `[algorithm.settings]
+    /// grasp_critic_coef` beside it (not the paper's learner).
+    #[arg(long)]
+    grasp_critic: bool,
     /// Print only the JSON line.
     #[arg(long)]
     json: bool,
@@ -45,13 +49,15 @@ pub fn bench_sac(args: BenchSacArgs) -> anyhow::Result<ExitCode> {
         fill: args.fill.max(args.batch),
         seed: args.seed,
         crop_keypoints: args.keypoints,
+        grasp_critic: args.grasp_critic,
     };
     let r = explorllm_rl::bench::run_with_threads(args.threads, &spec)?;
     if !args.json {
-        let network = if r.crop_keypoints {
-            "paper network with crop keypoints"
-        } else {
-            "paper network"
+        let network = match (r.crop_keypoints, r.grasp_critic) {
+            (false, false) => "paper network",
+            (true, false) => "paper network with crop keypoints",
+            (false, true) => "paper network with a grasp critic",
+            (true, true) => "paper network with crop keypoints and a grasp critic",
         };
         println!(
             "SAC updates, {network}, batch {}: {:.2} updates/s ({:.1} ms each) on {} threads",
@@ -71,6 +77,7 @@ pub fn bench_sac(args: BenchSacArgs) -> anyhow::Result<ExitCode> {
             "batch": r.batch,
             "updates": r.updates,
             "crop_keypoints": r.crop_keypoints,
+            "grasp_critic": r.grasp_critic,
         })
     );
     Ok(ExitCode::SUCCESS)

@@ -52,6 +52,8 @@ pub struct BenchResult {
     pub updates: usize,
     /// Whether the encoders had the crop keypoints ([`SacConfig::crop_keypoints`]).
     pub crop_keypoints: bool,
+    /// Whether the learner had a grasp critic ([`SacConfig::grasp_critic_coef`] = 1).
+    pub grasp_critic: bool,
 }
 
 /// What [`run`] times.
@@ -69,6 +71,9 @@ pub struct BenchSpec {
     pub seed: u64,
     /// The paper network with [`SacConfig::crop_keypoints`] (false: the paper's).
     pub crop_keypoints: bool,
+    /// The paper's learner with a grasp critic beside it
+    /// ([`SacConfig::grasp_critic_coef`] = 1; false: the paper's).
+    pub grasp_critic: bool,
 }
 
 impl Default for BenchSpec {
@@ -81,6 +86,7 @@ impl Default for BenchSpec {
             fill: 1000,
             seed: 0,
             crop_keypoints: false,
+            grasp_critic: false,
         }
     }
 }
@@ -105,9 +111,11 @@ pub fn run(spec: &BenchSpec) -> Result<BenchResult, RlError> {
         fill,
         seed,
         crop_keypoints,
+        grasp_critic,
     } = spec;
     let cfg = SacConfig {
         crop_keypoints,
+        grasp_critic_coef: if grasp_critic { 1.0 } else { 0.0 },
         policy: PolicyKind::Attention { objects: 6 },
         batch_size: batch,
         buffer_size: fill.max(batch),
@@ -152,6 +160,7 @@ pub fn run(spec: &BenchSpec) -> Result<BenchResult, RlError> {
         batch,
         updates,
         crop_keypoints,
+        grasp_critic,
     })
 }
 
