@@ -124,9 +124,22 @@ pub fn run(spec: &BenchSpec) -> Result<BenchResult, RlError> {
     };
     let mut sac = Sac::new(cfg, seed)?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut obs = random_observation(&mut rng, 6);
+    // The grasp critic learns from picks only (an empty gripper): with it,
+    // every other observation has nothing in hand, as in a pick-and-place
+    // run, so that its update does the work it does in training. Without
+    // it the data are as they always were.
+    let mut drawn = 0usize;
+    let mut draw = |rng: &mut ChaCha8Rng| {
+        let mut o = random_observation(rng, 6);
+        if grasp_critic && drawn % 2 == 0 {
+            o.in_hand.iter_mut().for_each(|h| *h = 0.0);
+        }
+        drawn += 1;
+        o
+    };
+    let mut obs = draw(&mut rng);
     for i in 0..fill {
-        let next = random_observation(&mut rng, 6);
+        let next = draw(&mut rng);
         let t = Transition {
             observation: obs.clone(),
             action: (0..ACTION_DIM)
@@ -138,11 +151,7 @@ pub fn run(spec: &BenchSpec) -> Result<BenchResult, RlError> {
             truncated: false,
         };
         sac.observe(&t).map_err(|e| RlError::Input(e.to_string()))?;
-        obs = if i % 10 == 9 {
-            random_observation(&mut rng, 6)
-        } else {
-            next
-        };
+        obs = if i % 10 == 9 { draw(&mut rng) } else { next };
     }
     sac.train(warmup.max(1))?;
     let cpu0 = process_cpu_ns();
