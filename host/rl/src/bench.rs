@@ -131,7 +131,7 @@ pub fn run(spec: &BenchSpec) -> Result<BenchResult, RlError> {
     let mut drawn = 0usize;
     let mut draw = |rng: &mut ChaCha8Rng| {
         let mut o = random_observation(rng, 6);
-        if grasp_critic && drawn % 2 == 0 {
+        if grasp_critic && drawn.is_multiple_of(2) {
             o.in_hand.iter_mut().for_each(|h| *h = 0.0);
         }
         drawn += 1;
