@@ -38,3 +38,8 @@ cp $R/{config.toml,done.json,episodes.csv,eval.csv,final.json,metrics.csv} $D/
 cp runs/s38/$N.toml $D/
 cp runs/s38/after-grasp.sh $D/evals/commands.sh
 date -u +%FT%TZ > runs/s38/after-$N.done
+# LH-NO through the Socratic planner with this SH agent (paper Table 3), run after the above:
+# for s in 0 1 2; do
+#   $X eval $A --mode socratic --task lh --init no --episodes 50 --detector pixel --seed $s --json --save $D/evals/planners.jsonl
+#   $X eval $A --mode socratic --task lh --init no --episodes 50 --detector pixel --seed $s --sample-after-miss --json --save $D/evals/planners.jsonl
+# done
