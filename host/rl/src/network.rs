@@ -632,6 +632,43 @@ impl Critic {
         self.q[i].backward(tape, self.output_grad(dq, dhold), grads)
     }
 
+    /// Backward through both Q heads, side by side (they touch disjoint
+    /// parameters), from `∂L/∂Qᵢ` (`dq`) and `∂L/∂logitᵢ` (`dhold`, empty for
+    /// none), for inputs `x = features ‖ action` whose features are `width`
+    /// wide: the heads' parameter gradients and `∂L/∂features`, the sum of
+    /// the two heads' input gradients over the feature columns (`rows ×
+    /// width`).
+    pub fn twin_backward(
+        &self,
+        tapes: [&Tape; 2],
+        dq: [Vec<f32>; 2],
+        dhold: [&[f32]; 2],
+        width: usize,
+    ) -> Result<(Grads, Vec<f32>)> {
+        let rows = dq[0].len();
+        let [d1, d2] = dq;
+        let (r1, r2) = rayon::join(
+            || -> Result<_> {
+                let mut g = Grads::new();
+                Ok((self.q_backward(0, tapes[0], d1, dhold[0], &mut g)?, g))
+            },
+            || -> Result<_> {
+                let mut g = Grads::new();
+                Ok((self.q_backward(1, tapes[1], d2, dhold[1], &mut g)?, g))
+            },
+        );
+        let ((dx1, mut grads), (dx2, grads2)) = (r1?, r2?);
+        grads.extend(grads2);
+        let cols = dx1.len() / rows.max(1);
+        let mut d_feat = vec![0.0f32; rows * width];
+        for r in 0..rows {
+            for c in 0..width {
+                d_feat[r * width + c] = dx1[r * cols + c] + dx2[r * cols + c];
+            }
+        }
+        Ok((grads, d_feat))
+    }
+
     /// Backward through Q head `i` to its input only (no parameter
     /// gradients), from `∂L/∂Qᵢ`.
     pub fn q_backward_input(&self, i: usize, tape: &Tape, dq: Vec<f32>) -> Result<Vec<f32>> {

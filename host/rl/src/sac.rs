@@ -960,27 +960,10 @@ impl Sac {
                 ];
             }
         }
-        // The twin heads' backward passes touch disjoint parameters: side by side.
-        let critic = &self.critic;
-        let (r1, r2) = rayon::join(
-            || -> candle_core::Result<_> {
-                let mut g = Grads::new();
-                Ok((critic.q_backward(0, &t1, d1, &dh1, &mut g)?, g))
-            },
-            || -> candle_core::Result<_> {
-                let mut g = Grads::new();
-                Ok((critic.q_backward(1, &t2, d2, &dh2, &mut g)?, g))
-            },
-        );
-        let ((dx1, mut grads), (dx2, grads2)) = (r1?, r2?);
-        grads.extend(grads2);
+        let (mut grads, d_feat) =
+            self.critic
+                .twin_backward([&t1, &t2], [d1, d2], [&dh1, &dh2], width)?;
         let cols = width + a;
-        let mut d_feat = vec![0.0f32; n * width];
-        for r in 0..n {
-            for c in 0..width {
-                d_feat[r * width + c] = dx1[r * cols + c] + dx2[r * cols + c];
-            }
-        }
         encoder_grads(
             &f_critic,
             d_feat,
@@ -1118,26 +1101,8 @@ impl Sac {
                         *d = e / rows as f32;
                     }
                 }
-                let net = &g.net;
-                let (r1, r2) = rayon::join(
-                    || -> candle_core::Result<_> {
-                        let mut gr = Grads::new();
-                        Ok((net.q_backward(0, &t1, d1, &[], &mut gr)?, gr))
-                    },
-                    || -> candle_core::Result<_> {
-                        let mut gr = Grads::new();
-                        Ok((net.q_backward(1, &t2, d2, &[], &mut gr)?, gr))
-                    },
-                );
-                let ((dx1, mut grads), (dx2, grads2)) = (r1?, r2?);
-                grads.extend(grads2);
-                let cols = gw + a;
-                let mut d_feat = vec![0.0f32; n * gw];
-                for r in 0..n {
-                    for c in 0..gw {
-                        d_feat[r * gw + c] = dx1[r * cols + c] + dx2[r * cols + c];
-                    }
-                }
+                let (mut grads, d_feat) =
+                    g.net.twin_backward([&t1, &t2], [d1, d2], [&[], &[]], gw)?;
                 encoder_grads(&f, d_feat, &g.params, true, &mut grads)?;
                 g.opt.step(&g.params, &grads)?;
                 grasp_metrics.extend([
