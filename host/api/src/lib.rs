@@ -44,6 +44,10 @@ pub const CROP_CHANNELS: usize = 4;
 pub const ACTION_DIM: usize = 1 + NUM_OBJECTS + 2;
 /// Largest residual offset from an object's centre, in pixels (paper §III).
 pub const RESIDUAL_PX: f32 = 14.0;
+/// The action's primitive component above which it is a place, at or below
+/// which a pick. The research code's action box is `[0, 1]` with `> 0.5` =
+/// place; on this project's `[-1, 1]` box that midpoint is 0.
+pub const PLACE_THRESHOLD: f32 = 0.0;
 
 /// A simulation backend: owns a scene, executes pick and place primitives,
 /// and reports observations and rewards (WIT world `sim-backend`).

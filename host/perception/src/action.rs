@@ -7,10 +7,9 @@ use explorllm_api::{ACTION_DIM, NUM_OBJECTS, Point, Primitive, RESIDUAL_PX, SimA
 use crate::error::PerceptionError;
 use crate::observation::Perceived;
 
-/// The primitive component above which the action is a place. The research
-/// code's action box is `[0, 1]` with `> 0.5` = place; on this project's
-/// `[-1, 1]` box that midpoint is 0.
-pub const PLACE_THRESHOLD: f32 = 0.0;
+/// The primitive component above which the action is a place (the API's
+/// [`explorllm_api::PLACE_THRESHOLD`], which the learner reads too).
+pub const PLACE_THRESHOLD: f32 = explorllm_api::PLACE_THRESHOLD;
 
 /// A 9-D action decoded into the object-centric form.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -223,6 +223,25 @@ pub struct SacConfig {
     /// of the manifest when 0.
     #[serde(skip_serializing_if = "is_zero")]
     pub grasp_critic_coef: f64,
+    /// The grasp critic rates residuals only (with `grasp_critic_coef` > 0
+    /// and `pick_hold_label = "instructed"`; false, the default, rates the
+    /// whole action). It is fitted on the batch's picks of the instructed
+    /// object alone ([`crate::obs::instructed_picks`]: the object the
+    /// stored action's highest score selects among the present ones is the
+    /// one the goal flags mark), so that a zero is a grasp that missed and
+    /// never a wrong letter, as in `explorllm grasp-fit`'s data; and its
+    /// term in the actor's objective is taken on the rows whose sampled
+    /// action picks that object and reaches the residual's last two action
+    /// dimensions alone, so that the primitive and the letter choice stay
+    /// Q's. Why: over the whole action the grasp critic's best point held
+    /// in 0.54–0.63 of scenes (chance 0.42–0.51, grasp-fit 0.89–0.95), its
+    /// label was 1 in 2–34 % of the picks, mostly 0 for a wrong letter,
+    /// and on one of two seeds its term kept the actor from learning the
+    /// letter at all (`docs/results/sh-research/README.md`, "A grasp critic
+    /// of its own"). Not the paper's method. Left out of the manifest when
+    /// false.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub grasp_critic_residual: bool,
     /// The observations carry the miss memory
     /// ([`explorllm_api::AgentObservation::missed`]: per object whether its
     /// last pick in this scene missed, and that pick's residual), and each
@@ -275,6 +294,7 @@ impl Default for SacConfig {
             pick_hold_coef: 0.0,
             pick_hold_label: HoldLabel::Any,
             grasp_critic_coef: 0.0,
+            grasp_critic_residual: false,
             miss_memory: false,
             adam_beta1: 0.9,
             adam_beta2: 0.999,
@@ -407,6 +427,22 @@ impl SacConfig {
                  Q's layers and for the grasp critic, its version on a network of its own: \
                  choose one and set the other to 0",
                 self.pick_hold_coef, self.grasp_critic_coef
+            ));
+        }
+        if self.grasp_critic_residual
+            && (self.grasp_critic_coef == 0.0 || self.pick_hold_label != HoldLabel::Instructed)
+        {
+            return Err(format!(
+                "grasp_critic_residual fits the grasp critic to the picks of the instructed \
+                 object and needs it on with that label: set grasp_critic_coef above 0 (got {}) \
+                 and pick_hold_label = \"instructed\" (got \"{}\"), or drop \
+                 grasp_critic_residual",
+                self.grasp_critic_coef,
+                if self.pick_hold_label.is_any() {
+                    "any"
+                } else {
+                    "instructed"
+                }
             ));
         }
         if self.pick_hold_coef == 0.0

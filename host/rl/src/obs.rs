@@ -206,6 +206,43 @@ pub fn hold_labels(
         .collect()
 }
 
+/// Per stored row, whether its action is a pick of the object the goal
+/// flags mark to pick, with nothing in the gripper before: the action's
+/// primitive is a pick (at most [`explorllm_api::PLACE_THRESHOLD`]) and
+/// among the present objects its highest score is the instructed one's,
+/// the object the perception's action decoding executes (ties to the lower
+/// slot). `actions` holds `rows` actions of `action_dim` values laid out as
+/// `[primitive, one score per object, residual x, residual y]`. The rows
+/// [`hold_labels`] labels that pick the instructed letter: grasp-fit's data.
+pub fn instructed_picks(
+    obs_floats: &[f32],
+    actions: &[f32],
+    rows: usize,
+    objects: usize,
+    miss_memory: bool,
+    action_dim: usize,
+) -> Vec<bool> {
+    let e = extras(miss_memory);
+    let per = objects * (e + 1);
+    (0..rows)
+        .map(|r| {
+            let obs = &obs_floats[r * per..(r + 1) * per];
+            let act = &actions[r * action_dim..(r + 1) * action_dim];
+            let empty = (0..objects).all(|i| obs[i * e + 2] <= 0.5);
+            let chosen = (0..objects).filter(|&i| obs[objects * e + i] > 0.5).fold(
+                None,
+                |best: Option<usize>, i| match best {
+                    Some(b) if act[1 + b] >= act[1 + i] => Some(b),
+                    _ => Some(i),
+                },
+            );
+            empty
+                && act[0] <= explorllm_api::PLACE_THRESHOLD
+                && chosen.is_some_and(|i| obs[i * e + 3] > 0.5)
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -306,5 +343,37 @@ mod tests {
         assert_eq!(rec.floats.len(), 2 * 7);
         assert!(record_from_agent(&o, n, false).is_err());
         assert!(record_from_agent(&plain, n, true).is_err());
+    }
+
+    #[test]
+    fn instructed_picks_are_picks_of_the_flagged_object() {
+        // Two objects, the second flagged to pick (see `row`). Actions:
+        // [primitive, score 0, score 1, x, y].
+        let empty = row([0.0, 0.0]);
+        let mut absent = row([0.0, 0.0]);
+        let len = absent.len();
+        absent[len - 1] = 0.0; // the instructed object is not detected
+        let obs: Vec<f32> = [
+            empty.clone(),
+            empty.clone(),
+            empty.clone(),
+            row([1.0, 0.0]),
+            absent,
+            empty,
+        ]
+        .concat();
+        let actions: Vec<f32> = [
+            [-0.5, 0.1, 0.9, 0.3, 0.0], // picks the instructed object
+            [-0.5, 0.9, 0.1, 0.3, 0.0], // picks the other one
+            [0.5, 0.1, 0.9, 0.3, 0.0],  // a place
+            [-0.5, 0.1, 0.9, 0.3, 0.0], // something is already held
+            [-0.5, 0.1, 0.9, 0.3, 0.0], // its score wins, but it is absent
+            [-0.5, 0.4, 0.4, 0.3, 0.0], // a tie goes to the lower slot
+        ]
+        .concat();
+        assert_eq!(
+            instructed_picks(&obs, &actions, 6, 2, false, 5),
+            vec![true, false, false, false, false, false]
+        );
     }
 }

@@ -1019,7 +1019,22 @@ impl Sac {
                 d_action[r * a + j] = dxa[r * cols + width + j] + dxb[r * cols + width + j];
             }
         }
-        // The grasp critic's term on pick rows: − λ · min Gᵢ(s, a).
+        // The grasp critic's term on pick rows: − λ · min Gᵢ(s, a); with
+        // `grasp_critic_residual`, on the rows whose sampled action picks
+        // the instructed object, and on the residual's dimensions alone.
+        let residual_only = self.cfg.grasp_critic_residual;
+        let grasp_rows = |labels: &[Option<f32>], acts: &[f32]| -> Vec<bool> {
+            match objects {
+                Some(objects) if residual_only => {
+                    obs::instructed_picks(&obs_floats, acts, n, objects, mm, a)
+                        .into_iter()
+                        .zip(labels)
+                        .map(|(p, l)| p && l.is_some())
+                        .collect()
+                }
+                _ => labels.iter().map(Option::is_some).collect(),
+            }
+        };
         let mut grasp_metrics = Vec::new();
         if let (Some(g), Some(labels), Some((_, _, fg))) = (&self.grasp, &labels, &grasp_forward) {
             let lambda = self.cfg.grasp_critic_coef as f32;
@@ -1028,7 +1043,8 @@ impl Sac {
             let [(p1, pt1), (p2, pt2)] = g.net.q_values(&x)?;
             let (mut h1, mut h2) = (vec![0.0f32; n], vec![0.0f32; n]);
             let (mut sum, mut picks) = (0.0f64, 0usize);
-            for r in (0..n).filter(|&r| labels[r].is_some()) {
+            let rows = grasp_rows(labels, &a_pi);
+            for r in (0..n).filter(|&r| rows[r]) {
                 let m = p1[r].min(p2[r]);
                 actor_loss -= f64::from(lambda * m) / n as f64;
                 sum += f64::from(m);
@@ -1045,8 +1061,9 @@ impl Sac {
             );
             let (dxa, dxb) = (dxa?, dxb?);
             let gcols = gw + a;
+            let first = if residual_only { a - 2 } else { 0 };
             for r in 0..n {
-                for j in 0..a {
+                for j in first..a {
                     d_action[r * a + j] += dxa[r * gcols + gw + j] + dxb[r * gcols + gw + j];
                 }
             }
@@ -1085,14 +1102,17 @@ impl Sac {
             (self.grasp.as_mut(), &labels, grasp_forward)
         {
             let gw = fg.len() / n;
-            let rows = labels.iter().flatten().count();
+            let fit = grasp_rows(labels, &actions);
+            let rows = fit.iter().filter(|&&f| f).count();
             if rows > 0 {
                 let x = concat_rows(&fg, &actions, n)?;
                 let [(g1, t1), (g2, t2)] = g.net.q_values(&x)?;
                 let (mut d1, mut d2) = (vec![0.0f32; n], vec![0.0f32; n]);
                 let (mut loss, mut correct, mut held) = (0.0f64, 0usize, 0usize);
                 for (r, label) in labels.iter().enumerate() {
-                    let Some(y) = *label else { continue };
+                    let (true, Some(y)) = (fit[r], *label) else {
+                        continue;
+                    };
                     held += usize::from(y > 0.5);
                     for (v, d) in [(g1[r], &mut d1[r]), (g2[r], &mut d2[r])] {
                         let e = v - y;
@@ -1112,6 +1132,8 @@ impl Sac {
                         correct as f64 / (2 * rows) as f64,
                     ),
                     ("grasp_rate".to_string(), held as f64 / rows as f64),
+                    // The share of the batch it was fitted on.
+                    ("grasp_rows".to_string(), rows as f64 / n as f64),
                 ]);
             }
             g.net.apply_stats(st.as_ref());

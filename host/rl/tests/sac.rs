@@ -797,6 +797,168 @@ fn grasp_critic_learns_which_actions_hold_and_leaves_q_alone() -> Result<()> {
     Ok(())
 }
 
+/// `n` picks (the primitive always a pick) in observations whose
+/// instructed object is slot 4 (`random_observation`'s goal flags); the
+/// object picked is the action's highest score, and it is held when the
+/// residual's x is above 0, whichever object it is.
+fn fill_letter_picks(sac: &mut Sac, n: usize, seed: u64) -> Result<()> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    for _ in 0..n {
+        let mut o = random_observation(&mut rng, 6);
+        o.in_hand = vec![0.0; 6];
+        let mut action: Vec<f32> = (0..ACTION_DIM)
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
+        action[0] = -action[0].abs();
+        let chosen = (0..6)
+            .max_by(|&i, &j| action[1 + i].total_cmp(&action[1 + j]))
+            .expect("six objects");
+        let held = action[ACTION_DIM - 2] > 0.0;
+        let mut next = o.clone();
+        next.in_hand[chosen] = f32::from(u8::from(held));
+        sac.observe(&Transition {
+            observation: o,
+            action,
+            reward: if held && chosen == 4 { 1.0 } else { -0.1 },
+            next_observation: next,
+            terminated: false,
+            truncated: false,
+        })?;
+    }
+    Ok(())
+}
+
+/// `grasp_critic_residual` fits the grasp critic to the picks of the
+/// instructed object alone (about a sixth of the batch, half of them
+/// holding, where over every pick the instructed label is 1 in a
+/// twelfth), learns there where the residual holds, and its term reaches
+/// the actor through the residual's two dimensions only: after one update
+/// from the same start, the actor's output rows (mean and log-std) of the
+/// primitive and the object scores are what they are without the grasp
+/// critic, and the residual's are not; over the whole action they all
+/// move. It needs the grasp critic with the instructed label and stays out
+/// of the manifest when off.
+#[test]
+fn grasp_critic_residual_rates_residuals_of_the_instructed_picks() -> Result<()> {
+    let cfg = SacConfig {
+        batch_size: 64,
+        buffer_size: 1024,
+        grasp_critic_coef: 1.0,
+        pick_hold_label: HoldLabel::Instructed,
+        grasp_critic_residual: true,
+        ..attention_cfg()
+    };
+    let first = |cfg: &SacConfig| -> Result<_> {
+        let mut sac = Sac::new(cfg.clone(), 3)?;
+        fill_letter_picks(&mut sac, 1024, 5)?;
+        let m = sac.train(1)?;
+        Ok((sac, m))
+    };
+    let (_, plain) = first(&SacConfig {
+        grasp_critic_residual: false,
+        ..cfg.clone()
+    })?;
+    let plain_rate = metric(&plain, "grasp_rate").expect("grasp_rate");
+    assert!(plain_rate < 0.2, "label rate over every pick {plain_rate}");
+    assert_eq!(metric(&plain, "grasp_rows"), Some(1.0));
+    let (mut sac, m) = first(&cfg)?;
+    let rows = metric(&m, "grasp_rows").expect("grasp_rows");
+    assert!((0.05..0.35).contains(&rows), "instructed picks {rows}");
+    let rate = metric(&m, "grasp_rate").expect("grasp_rate");
+    assert!((0.2..0.8).contains(&rate), "label rate {rate}");
+    let mut last = Vec::new();
+    for _ in 0..60 {
+        let m = sac.train(10)?;
+        if let Some(acc) = metric(&m, "grasp_accuracy") {
+            last.push(acc);
+        }
+    }
+    let tail: f64 = last[last.len() - 10..].iter().sum::<f64>() / 10.0;
+    assert!(tail > 0.85, "no threshold learned on the residual: {tail}");
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let mut o = random_observation(&mut rng, 6);
+    o.in_hand = vec![0.0; 6];
+    let at = |x: f32| {
+        let mut a = vec![0.0f32; ACTION_DIM];
+        a[0] = -0.5;
+        a[1 + 4] = 1.0;
+        a[ACTION_DIM - 2] = x;
+        a
+    };
+    let p = sac.probe(&o, &[at(-0.8), at(0.8)])?;
+    assert!(p.hold[1] > p.hold[0] + 0.3, "{:?}", p.hold);
+
+    // One update from the same start: which of the actor's output rows move.
+    let heads = |cfg: SacConfig| -> Result<Vec<(String, Vec<f32>)>> {
+        let mut sac = Sac::new(cfg, 3)?;
+        fill_letter_picks(&mut sac, 1024, 5)?;
+        sac.train(1)?;
+        Ok(values(sac.actor_parameters())?
+            .into_iter()
+            .filter(|(n, _)| n.contains("mu.") || n.contains("log_std."))
+            .filter(|(n, _)| {
+                let layers = |head: &str| {
+                    n.contains(&format!("{head}.0.")) && !n.contains(&format!("{head}.1."))
+                };
+                layers("mu") || layers("log_std")
+            })
+            .collect())
+    };
+    let off = heads(SacConfig {
+        grasp_critic_coef: 0.0,
+        pick_hold_label: HoldLabel::Any,
+        grasp_critic_residual: false,
+        ..cfg.clone()
+    })?;
+    let on = heads(cfg.clone())?;
+    let whole = heads(SacConfig {
+        grasp_critic_residual: false,
+        ..cfg.clone()
+    })?;
+    assert!(!off.is_empty() && off.len() == on.len());
+    // Rows of a `[out = ACTION_DIM, in]` weight or a `[ACTION_DIM]` bias.
+    let split = |v: &[f32]| {
+        let per = v.len() / ACTION_DIM;
+        let lead = (ACTION_DIM - 2) * per;
+        (v[..lead].to_vec(), v[lead..].to_vec())
+    };
+    let (mut lead_same, mut tail_moved, mut whole_lead_moved) = (true, false, false);
+    for ((name, a), ((_, b), (_, c))) in off.iter().zip(on.iter().zip(&whole)) {
+        let ((a0, a1), (b0, b1), (c0, _)) = (split(a), split(b), split(c));
+        lead_same &= a0 == b0;
+        tail_moved |= a1 != b1;
+        whole_lead_moved |= a0 != c0;
+        assert!(a.len().is_multiple_of(ACTION_DIM), "{name}");
+    }
+    assert!(
+        lead_same,
+        "the grasp critic reached the primitive or the object scores"
+    );
+    assert!(tail_moved, "the grasp critic did not reach the residual");
+    assert!(
+        whole_lead_moved,
+        "over the whole action it should reach every dimension"
+    );
+
+    for bad in [
+        SacConfig {
+            grasp_critic_coef: 0.0,
+            ..cfg.clone()
+        },
+        SacConfig {
+            pick_hold_label: HoldLabel::Any,
+            ..cfg.clone()
+        },
+    ] {
+        let e = bad.validate().unwrap_err();
+        assert!(e.contains("grasp_critic_residual"), "{e}");
+    }
+    let back: SacConfig = toml::from_str(&toml::to_string(&cfg)?)?;
+    assert_eq!(back, cfg);
+    assert!(!toml::to_string(&SacConfig::default())?.contains("grasp_critic_residual"));
+    Ok(())
+}
+
 /// Every parameter's values, by name.
 fn values(set: &explorllm_rl::params::ParamSet) -> Result<Vec<(String, Vec<f32>)>> {
     set.entries()
