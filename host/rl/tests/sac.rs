@@ -895,13 +895,8 @@ fn grasp_critic_residual_rates_residuals_of_the_instructed_picks() -> Result<()>
         sac.train(1)?;
         Ok(values(sac.actor_parameters())?
             .into_iter()
-            .filter(|(n, _)| n.contains("mu.") || n.contains("log_std."))
-            .filter(|(n, _)| {
-                let layers = |head: &str| {
-                    n.contains(&format!("{head}.0.")) && !n.contains(&format!("{head}.1."))
-                };
-                layers("mu") || layers("log_std")
-            })
+            // The mean and log-std heads are one layer each, `[ACTION_DIM, in]`.
+            .filter(|(n, _)| n.contains("mu.0.") || n.contains("log_std.0."))
             .collect())
     };
     let off = heads(SacConfig {
@@ -915,7 +910,12 @@ fn grasp_critic_residual_rates_residuals_of_the_instructed_picks() -> Result<()>
         grasp_critic_residual: false,
         ..cfg.clone()
     })?;
-    assert!(!off.is_empty() && off.len() == on.len());
+    // Weight and bias of each of the two heads.
+    assert!(
+        off.len() == 4 && on.len() == 4,
+        "{:?}",
+        off.iter().map(|(n, _)| n).collect::<Vec<_>>()
+    );
     // Rows of a `[out = ACTION_DIM, in]` weight or a `[ACTION_DIM]` bias.
     let split = |v: &[f32]| {
         let per = v.len() / ACTION_DIM;
