@@ -553,29 +553,46 @@ fn rotation_augment_turns_the_minibatch_and_needs_crops() -> Result<()> {
     Ok(())
 }
 
-/// Picks from empty-handed observations that hold exactly when the
-/// residual's x is positive: the hold label is a function of the action.
-fn fill_picks(sac: &mut Sac, n: usize, seed: u64) -> Result<()> {
+/// `n` transitions from empty-handed observations with uniform random
+/// actions; `outcome` may change the action and says which slot it leaves
+/// in the gripper (if any) and its reward.
+fn fill_outcomes(
+    sac: &mut Sac,
+    n: usize,
+    seed: u64,
+    outcome: impl Fn(&mut [f32]) -> (Option<usize>, f32),
+) -> Result<()> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     for _ in 0..n {
         let mut o = random_observation(&mut rng, 6);
         o.in_hand = vec![0.0; 6];
-        let action: Vec<f32> = (0..ACTION_DIM)
+        let mut action: Vec<f32> = (0..ACTION_DIM)
             .map(|_| rng.random_range(-1.0..1.0))
             .collect();
-        let held = action[ACTION_DIM - 2] > 0.0;
+        let (held, reward) = outcome(&mut action);
         let mut next = o.clone();
-        next.in_hand[0] = f32::from(u8::from(held));
+        if let Some(slot) = held {
+            next.in_hand[slot] = 1.0;
+        }
         sac.observe(&Transition {
             observation: o,
             action,
-            reward: if held { 0.0 } else { -0.1 },
+            reward,
             next_observation: next,
             terminated: false,
             truncated: false,
         })?;
     }
     Ok(())
+}
+
+/// Picks from empty-handed observations that hold exactly when the
+/// residual's x is positive: the hold label is a function of the action.
+fn fill_picks(sac: &mut Sac, n: usize, seed: u64) -> Result<()> {
+    fill_outcomes(sac, n, seed, |action| {
+        let held = action[ACTION_DIM - 2] > 0.0;
+        (held.then_some(0), if held { 0.0 } else { -0.1 })
+    })
 }
 
 fn metric(m: &[explorllm_api::Metric], name: &str) -> Option<f64> {
@@ -802,30 +819,15 @@ fn grasp_critic_learns_which_actions_hold_and_leaves_q_alone() -> Result<()> {
 /// object picked is the action's highest score, and it is held when the
 /// residual's x is above 0, whichever object it is.
 fn fill_letter_picks(sac: &mut Sac, n: usize, seed: u64) -> Result<()> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    for _ in 0..n {
-        let mut o = random_observation(&mut rng, 6);
-        o.in_hand = vec![0.0; 6];
-        let mut action: Vec<f32> = (0..ACTION_DIM)
-            .map(|_| rng.random_range(-1.0..1.0))
-            .collect();
+    fill_outcomes(sac, n, seed, |action| {
         action[0] = -action[0].abs();
         let chosen = (0..6)
             .max_by(|&i, &j| action[1 + i].total_cmp(&action[1 + j]))
             .expect("six objects");
         let held = action[ACTION_DIM - 2] > 0.0;
-        let mut next = o.clone();
-        next.in_hand[chosen] = f32::from(u8::from(held));
-        sac.observe(&Transition {
-            observation: o,
-            action,
-            reward: if held && chosen == 4 { 1.0 } else { -0.1 },
-            next_observation: next,
-            terminated: false,
-            truncated: false,
-        })?;
-    }
-    Ok(())
+        let reward = if held && chosen == 4 { 1.0 } else { -0.1 };
+        (held.then_some(chosen), reward)
+    })
 }
 
 /// `grasp_critic_residual` fits the grasp critic to the picks of the
