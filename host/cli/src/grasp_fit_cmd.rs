@@ -9,7 +9,7 @@ use std::process::ExitCode;
 use explorllm::Registry;
 use explorllm::config::{ExperimentConfig, InitName};
 use explorllm::eval::DetectorChoice;
-use explorllm::grasp_fit::{FitProgress, GraspFitRequest, grasp_fit};
+use explorllm::grasp_fit::{Centre, FitProgress, GraspFitRequest, ResidualDraw, grasp_fit};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::eval_cmd::{parse_detector, parse_init};
@@ -26,7 +26,8 @@ use crate::eval_cmd::{parse_detector, parse_init};
 #[derive(clap::Args, Debug)]
 #[command(after_help = "Examples:\n  \
     explorllm grasp-fit examples/sh-paper-research-crop2-resent.toml --out runs/grasp-fit\n  \
-    explorllm grasp-fit examples/sh-paper-research-crop2-resent-nopool.toml --scenes 2000 --updates 5000 --out runs/grasp-fit-nopool")]
+    explorllm grasp-fit examples/sh-paper-research-crop2-resent-nopool.toml --scenes 2000 --updates 5000 --out runs/grasp-fit-nopool\n  \
+    explorllm grasp-fit examples/sh-paper-research-crop2-resent.toml --spread-px 1.5 --centre random --out runs/grasp-fit-narrow")]
 pub struct GraspFitArgs {
     /// Experiment config (TOML) whose [algorithm], [sim], [perception] and detectors are used.
     pub config: PathBuf,
@@ -42,6 +43,15 @@ pub struct GraspFitArgs {
     /// Labelled picks per training scene.
     #[arg(long, default_value_t = 4)]
     pub residuals: u32,
+    /// Spread (px, per axis) of each scene's picks around one centre per
+    /// scene, as an RL run's picks lie around the actor's residual; left
+    /// out, the picks are uniform over the whole ±14 px square.
+    #[arg(long)]
+    pub spread_px: Option<f32>,
+    /// random | crop: with --spread-px, each scene's centre is drawn
+    /// uniformly from the square, or is the crop's centre in every scene.
+    #[arg(long, default_value = "random", value_parser = parse_centre, requires = "spread_px")]
+    pub centre: Centre,
     /// SAC updates (one batch each; the 45 000-step schedule makes about 45 000).
     #[arg(long, default_value_t = 10000)]
     pub updates: u32,
@@ -73,6 +83,13 @@ pub fn run(args: GraspFitArgs) -> anyhow::Result<ExitCode> {
         detector: args.detector,
         scenes: args.scenes,
         residuals: args.residuals,
+        draw: match args.spread_px {
+            None => ResidualDraw::Uniform,
+            Some(sigma_px) => ResidualDraw::Around {
+                centre: args.centre,
+                sigma_px,
+            },
+        },
         updates: args.updates,
         every: args.every,
         test_scenes: args.test_scenes,
@@ -149,4 +166,13 @@ pub fn run(args: GraspFitArgs) -> anyhow::Result<ExitCode> {
     }
     println!("{}", serde_json::to_string(&rep)?);
     Ok(ExitCode::SUCCESS)
+}
+
+/// `--centre`: random | crop.
+fn parse_centre(s: &str) -> Result<Centre, String> {
+    match s {
+        "random" => Ok(Centre::Random),
+        "crop" => Ok(Centre::Crop),
+        _ => Err(format!("unknown centre {s:?}: random | crop")),
+    }
 }

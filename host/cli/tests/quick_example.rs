@@ -576,4 +576,14 @@ fn grasp_fit_fits_the_critic_to_the_suction_rule() {
 
     let e = explorllm_refused(&["grasp-fit", "examples/toy-quick.toml", "--quiet"]);
     assert!(e.contains("built-in SAC"), "{e}");
+    let e = explorllm_refused(&[
+        "grasp-fit",
+        "examples/sh-quick.toml",
+        "--spread-px",
+        "0",
+        "--quiet",
+    ]);
+    assert!(e.contains("--spread-px must be a positive"), "{e}");
+    let e = explorllm_refused(&["grasp-fit", "examples/sh-quick.toml", "--centre", "crop"]);
+    assert!(e.contains("--spread-px"), "a centre needs a spread: {e}");
 }

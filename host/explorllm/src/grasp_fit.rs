@@ -27,6 +27,14 @@
 //! and reports per letter how often the critic's best point on a residual
 //! grid holds, how often the actor's mode holds, how often a random point
 //! holds (chance), and how well `Q > 0.5` classifies the grid points.
+//!
+//! [`ResidualDraw`] can narrow the training picks: instead of the whole
+//! square, each scene's picks lie in a Gaussian of a few pixels around one
+//! centre per scene (drawn uniformly from the square, or the crop's
+//! centre), as an RL run's picks lie around the actor's residual. The
+//! held-out measures stay over the whole grid, as `explorllm qmap` takes
+//! them, so the two draws tell whether picks spread over the square are
+//! what lets the critic rank residuals.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -34,6 +42,7 @@ use std::path::PathBuf;
 use explorllm_api::{Algorithm, ObjectKind, Point, Primitive, RESIDUAL_PX, Transition};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
 use serde::Serialize;
 
 use crate::config::{ExperimentConfig, InitName, PluginSection, TaskName};
@@ -46,6 +55,84 @@ use crate::qmap::GraspOracle;
 use crate::rng::derive_seed;
 use crate::train::{build_env, eval_task};
 
+/// Where a training scene's labelled picks lie on the residual square.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ResidualDraw {
+    /// Uniformly over the whole ±[`RESIDUAL_PX`] square (the default).
+    Uniform,
+    /// Around one centre per scene: each axis `centre + σ · N(0, 1)`,
+    /// clamped to the square.
+    Around {
+        /// The centre of each scene's picks.
+        centre: Centre,
+        /// The spread per axis, px (> 0).
+        sigma_px: f32,
+    },
+}
+
+/// The centre of a scene's picks under [`ResidualDraw::Around`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Centre {
+    /// Drawn uniformly from the square, once per scene.
+    Random,
+    /// The crop's centre (residual 0), in every scene.
+    Crop,
+}
+
+impl ResidualDraw {
+    /// A scene's centre, px: `None` for [`ResidualDraw::Uniform`].
+    fn centre(&self, rng: &mut impl Rng) -> Option<(f32, f32)> {
+        match self {
+            ResidualDraw::Uniform => None,
+            ResidualDraw::Around {
+                centre: Centre::Crop,
+                ..
+            } => Some((0.0, 0.0)),
+            ResidualDraw::Around {
+                centre: Centre::Random,
+                ..
+            } => Some((
+                rng.random_range(-RESIDUAL_PX..=RESIDUAL_PX),
+                rng.random_range(-RESIDUAL_PX..=RESIDUAL_PX),
+            )),
+        }
+    }
+
+    /// One pick's residual, px, given its scene's `centre`.
+    fn residual(&self, centre: Option<(f32, f32)>, rng: &mut impl Rng) -> (f32, f32) {
+        match (self, centre) {
+            (ResidualDraw::Around { sigma_px, .. }, Some((cx, cy))) => {
+                let (zx, zy): (f32, f32) = (rng.sample(StandardNormal), rng.sample(StandardNormal));
+                (
+                    (cx + sigma_px * zx).clamp(-RESIDUAL_PX, RESIDUAL_PX),
+                    (cy + sigma_px * zy).clamp(-RESIDUAL_PX, RESIDUAL_PX),
+                )
+            }
+            // Drawn on [-1, 1] and scaled, the stream of the fits
+            // reported before the draw had a choice.
+            _ => {
+                let (u, v): (f32, f32) =
+                    (rng.random_range(-1.0..=1.0), rng.random_range(-1.0..=1.0));
+                (u * RESIDUAL_PX, v * RESIDUAL_PX)
+            }
+        }
+    }
+
+    /// How the summary names it.
+    pub fn describe(&self) -> String {
+        match self {
+            ResidualDraw::Uniform => "uniform over the square".into(),
+            ResidualDraw::Around { centre, sigma_px } => format!(
+                "sigma {sigma_px} px around {}",
+                match centre {
+                    Centre::Random => "a random centre per scene",
+                    Centre::Crop => "the crop's centre",
+                }
+            ),
+        }
+    }
+}
+
 /// One `explorllm grasp-fit` request.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GraspFitRequest {
@@ -57,6 +144,8 @@ pub struct GraspFitRequest {
     pub scenes: u32,
     /// Labelled picks per training scene.
     pub residuals: u32,
+    /// Where each scene's picks lie on the residual square.
+    pub draw: ResidualDraw,
     /// Gradient updates (each one SAC update of one batch).
     pub updates: u32,
     /// Evaluate every this many updates (0: only at the end).
@@ -113,6 +202,8 @@ pub struct GraspFitReport {
     pub picks: u32,
     /// Picks that hold.
     pub picks_held: u32,
+    /// Where the training picks lay ([`ResidualDraw::describe`]).
+    pub residual_draw: String,
     /// Wall time spent collecting scenes, seconds.
     pub collect_s: f64,
     /// Wall time spent on updates and evaluations, seconds.
@@ -161,6 +252,13 @@ pub fn grasp_fit(
             "--scenes, --residuals, --updates and --test-scenes must all be at least 1".into(),
         ));
     }
+    if let ResidualDraw::Around { sigma_px, .. } = req.draw
+        && !(sigma_px.is_finite() && sigma_px > 0.0)
+    {
+        return Err(Error::Usage(format!(
+            "--spread-px must be a positive number of pixels (got {sigma_px}); leave it out for uniform residuals"
+        )));
+    }
     let detector: PluginSection = match req.detector {
         DetectorChoice::Gt => config.detector.clone(),
         DetectorChoice::Pixel => config.eval.detector.clone().ok_or_else(|| {
@@ -206,9 +304,9 @@ pub fn grasp_fit(
         let Some((perceived, obj)) = scene(&mut env, &mut oracle, scene_seed, &task)? else {
             continue;
         };
+        let centre = req.draw.centre(&mut rng);
         for _ in 0..req.residuals {
-            let (u, v): (f32, f32) = (rng.random_range(-1.0..=1.0), rng.random_range(-1.0..=1.0));
-            let (rx, ry) = (u * RESIDUAL_PX, v * RESIDUAL_PX);
+            let (rx, ry) = req.draw.residual(centre, &mut rng);
             let hold = oracle.holds(&perceived, obj, rx, ry);
             held += u32::from(hold);
             let action = explorllm_perception::encode_action(
@@ -295,6 +393,7 @@ pub fn grasp_fit(
         network,
         picks: sac.buffer().len() as u32,
         picks_held: held,
+        residual_draw: req.draw.describe(),
         collect_s,
         fit_s,
         grasp_source: oracle.source().into(),
@@ -519,5 +618,78 @@ mod tests {
         assert_eq!(nearest(RESIDUAL_PX + 3.0, 29), 28);
         assert_eq!(nearest(-RESIDUAL_PX - 3.0, 29), 0);
         assert_eq!(nearest(0.0, 3), 1);
+    }
+
+    /// Per-axis mean and standard deviation.
+    fn stats(xs: &[f32]) -> (f32, f32) {
+        let n = xs.len() as f32;
+        let m = xs.iter().sum::<f32>() / n;
+        (
+            m,
+            (xs.iter().map(|x| (x - m).powi(2)).sum::<f32>() / n).sqrt(),
+        )
+    }
+
+    #[test]
+    fn uniform_draw_covers_the_square_as_before() {
+        let mut a = ChaCha8Rng::seed_from_u64(7);
+        let mut b = ChaCha8Rng::seed_from_u64(7);
+        let draw = ResidualDraw::Uniform;
+        let c = draw.centre(&mut a);
+        assert_eq!(c, None);
+        let xs: Vec<f32> = (0..4000).map(|_| draw.residual(c, &mut a).0).collect();
+        // The same stream as the draw before it had a choice.
+        let u: f32 = b.random_range(-1.0..=1.0);
+        let first = ResidualDraw::Uniform.residual(None, &mut ChaCha8Rng::seed_from_u64(7));
+        assert_eq!(first.0, u * RESIDUAL_PX);
+        let (m, s) = stats(&xs);
+        assert!(m.abs() < 0.5, "mean {m}");
+        // Uniform on ±14 px: σ = 14 / √3 ≈ 8.08.
+        assert!((s - RESIDUAL_PX / 3f32.sqrt()).abs() < 0.3, "sd {s}");
+        assert!(xs.iter().all(|x| x.abs() <= RESIDUAL_PX));
+    }
+
+    #[test]
+    fn around_draws_stay_near_each_scenes_centre() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let crop = ResidualDraw::Around {
+            centre: Centre::Crop,
+            sigma_px: 1.5,
+        };
+        let c = crop.centre(&mut rng);
+        assert_eq!(c, Some((0.0, 0.0)));
+        let pts: Vec<(f32, f32)> = (0..4000).map(|_| crop.residual(c, &mut rng)).collect();
+        for xs in [
+            pts.iter().map(|p| p.0).collect::<Vec<_>>(),
+            pts.iter().map(|p| p.1).collect::<Vec<_>>(),
+        ] {
+            let (m, s) = stats(&xs);
+            assert!(m.abs() < 0.1 && (s - 1.5).abs() < 0.1, "mean {m}, sd {s}");
+        }
+
+        let random = ResidualDraw::Around {
+            centre: Centre::Random,
+            sigma_px: 1.5,
+        };
+        let mut centres = Vec::new();
+        for _ in 0..400 {
+            let (cx, cy) = random.centre(&mut rng).unwrap();
+            assert!(cx.abs() <= RESIDUAL_PX && cy.abs() <= RESIDUAL_PX);
+            centres.push(cx);
+            // A scene's picks lie around its centre, clamped to the square.
+            for _ in 0..4 {
+                let (x, y) = random.residual(Some((cx, cy)), &mut rng);
+                assert!(x.abs() <= RESIDUAL_PX && y.abs() <= RESIDUAL_PX);
+                assert!((x - cx).abs() < 8.0 && (y - cy).abs() < 8.0);
+            }
+        }
+        // The centres themselves spread over the square.
+        let (m, s) = stats(&centres);
+        assert!(
+            m.abs() < 1.5 && (s - RESIDUAL_PX / 3f32.sqrt()).abs() < 1.0,
+            "{m} {s}"
+        );
+        assert!(random.describe().contains("random centre"));
+        assert!(crop.describe().contains("crop's centre"));
     }
 }
