@@ -67,6 +67,10 @@ pub struct GraspFitArgs {
     /// Grid points per residual axis on the held-out scenes, odd (29 = one per pixel).
     #[arg(long, default_value_t = 29)]
     pub grid: u32,
+    /// Radius (px) around the actor's mode of the critic's local best
+    /// point, reported beside the whole grid's best (as `qmap --local-px`).
+    #[arg(long, default_value_t = 3.0)]
+    pub local_px: f32,
     /// Output folder (curve.jsonl, curve.png, summary.json).
     #[arg(long, default_value = "runs/grasp-fit")]
     pub out: PathBuf,
@@ -95,6 +99,7 @@ pub fn run(args: GraspFitArgs) -> anyhow::Result<ExitCode> {
         test_scenes: args.test_scenes,
         test_seed: args.test_seed,
         grid: args.grid,
+        local_px: args.local_px,
         out: args.out.clone(),
     };
     let bar = (!args.quiet).then(|| {
@@ -126,10 +131,12 @@ pub fn run(args: GraspFitArgs) -> anyhow::Result<ExitCode> {
         }
         FitProgress::Point(p) => {
             let line = format!(
-                "{} updates: best point holds {:.2}, mode {:.2}, chance {:.2}, accuracy {:.2}, critic loss {:.4}",
+                "{} updates: best point holds {:.2}, mode {:.2}, local best {:.2} (local chance {:.2}), chance {:.2}, accuracy {:.2}, critic loss {:.4}",
                 p.updates,
                 p.all.best_holds,
                 p.all.mode_holds,
+                p.all.local_best_holds,
+                p.all.local_chance,
                 p.all.chance,
                 p.all.accuracy,
                 p.critic_loss
@@ -155,13 +162,20 @@ pub fn run(args: GraspFitArgs) -> anyhow::Result<ExitCode> {
         rep.picks, rep.picks_held, rep.network, rep.grasp_source, rep.last.updates
     );
     println!(
-        "| letter | scenes | chance | critic's best point holds | actor's mode holds | Q > 0.5 accuracy |"
+        "| letter | scenes | chance | critic's best point holds | actor's mode holds | local best holds | local chance | Q > 0.5 accuracy |"
     );
-    println!("|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|");
     for l in rep.last.per_letter.iter().chain([&rep.last.all]) {
         println!(
-            "| {} | {} | {:.2} | {:.2} | {:.2} | {:.2} |",
-            l.object, l.scenes, l.chance, l.best_holds, l.mode_holds, l.accuracy
+            "| {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
+            l.object,
+            l.scenes,
+            l.chance,
+            l.best_holds,
+            l.mode_holds,
+            l.local_best_holds,
+            l.local_chance,
+            l.accuracy
         );
     }
     println!("{}", serde_json::to_string(&rep)?);

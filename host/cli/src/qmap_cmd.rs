@@ -49,6 +49,11 @@ pub struct QmapArgs {
     /// and third letter's grasp). Episodes that end first are skipped.
     #[arg(long, default_value_t = 0, value_name = "N")]
     pub after_places: u32,
+    /// Radius (px) around the mode of the critic's local best point: the
+    /// whole grid's best lies where the run may never have picked, so its
+    /// Q is extrapolated; the local best ranks what the actor samples.
+    #[arg(long, default_value_t = 3.0)]
+    pub local_px: f32,
     /// Output folder (default: CHECKPOINT/qmap).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -64,20 +69,23 @@ pub fn run(args: QmapArgs) -> anyhow::Result<ExitCode> {
         seed: args.seed,
         grid: args.grid,
         after_places: args.after_places,
+        local_px: args.local_px,
         out: args.out.unwrap_or_else(|| args.checkpoint.join("qmap")),
     };
     let rep = qmap(&args.checkpoint, &Registry::with_builtins(), &req)?;
     println!(
-        "| letter | scenes | mode holds | best-Q point holds | σ (px) | |mode| (px) | |best| (px) |"
+        "| letter | scenes | mode holds | best-Q point holds | local best holds | local chance | σ (px) | |mode| (px) | |best| (px) |"
     );
-    println!("|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|");
     for l in &rep.per_letter {
         println!(
-            "| {} | {} | {:.2} | {:.2} | {:.1} | {:.1} | {:.1} |",
+            "| {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.1} | {:.1} | {:.1} |",
             l.object,
             l.scenes,
             l.mode_graspable,
             l.best_graspable,
+            l.local_best_graspable,
+            l.local_chance,
             l.mean_sigma_px,
             l.mean_mode_radius_px,
             l.mean_best_radius_px

@@ -333,6 +333,17 @@ fn quick_example_generates_trains_and_evaluates() {
         );
         let at_mode = scene["q_mode"].as_f64().unwrap();
         assert!(worst <= best && at_mode.is_finite(), "{scene}");
+        // The local best lies within --local-px (3) of the mode, or is the
+        // grid point nearest to it (7 points: 4.67 px apart).
+        let xy = |k: &str| {
+            let v = scene[k].as_array().unwrap();
+            (v[0].as_f64().unwrap(), v[1].as_f64().unwrap())
+        };
+        let ((mx, my), (lx, ly)) = (xy("mode_px"), xy("local_best_px"));
+        assert!((mx - lx).hypot(my - ly) <= 3.4, "{scene}");
+        assert!(scene["local_best_graspable"].is_boolean(), "{scene}");
+        let f = scene["local_graspable_fraction"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&f), "{scene}");
     }
     let in_letters: u64 = q["per_letter"]
         .as_array()
@@ -564,7 +575,14 @@ fn grasp_fit_fits_the_critic_to_the_suction_rule() {
         .sum();
     assert_eq!(by_letter, last["all"]["scenes"].as_u64().unwrap());
     assert!(by_letter > 0 && by_letter <= 6, "{rep}");
-    for k in ["chance", "best_holds", "mode_holds", "accuracy"] {
+    for k in [
+        "chance",
+        "best_holds",
+        "mode_holds",
+        "local_best_holds",
+        "local_chance",
+        "accuracy",
+    ] {
         let v = last["all"][k].as_f64().unwrap();
         assert!((0.0..=1.0).contains(&v), "{k} = {v}");
     }

@@ -156,6 +156,9 @@ pub struct GraspFitRequest {
     pub test_seed: u64,
     /// Grid points per residual axis on the held-out scenes (odd).
     pub grid: u32,
+    /// Radius, px, around the actor's mode of the critic's local best
+    /// point (as `explorllm qmap --local-px`).
+    pub local_px: f32,
     /// Folder for `curve.jsonl`, `curve.png` and `summary.json`.
     pub out: PathBuf,
 }
@@ -174,6 +177,12 @@ pub struct FitLetter {
     pub best_holds: f64,
     /// Share of the scenes in which the actor's mode holds.
     pub mode_holds: f64,
+    /// Share of the scenes in which the critic's best grid point within
+    /// `local_px` of the mode holds.
+    pub local_best_holds: f64,
+    /// Mean share of the grid points within `local_px` of the mode where
+    /// the cup holds (local chance).
+    pub local_chance: f64,
     /// Share of grid points that `min(Q₁, Q₂) > 0.5` classifies right.
     pub accuracy: f64,
 }
@@ -251,6 +260,12 @@ pub fn grasp_fit(
         return Err(Error::Usage(
             "--scenes, --residuals, --updates and --test-scenes must all be at least 1".into(),
         ));
+    }
+    if !(req.local_px.is_finite() && req.local_px > 0.0) {
+        return Err(Error::Usage(format!(
+            "--local-px must be a positive radius in pixels (got {})",
+            req.local_px
+        )));
     }
     if let ResidualDraw::Around { sigma_px, .. } = req.draw
         && !(sigma_px.is_finite() && sigma_px > 0.0)
@@ -370,7 +385,14 @@ pub fn grasp_fit(
         }
         progress(FitProgress::Update(u, req.updates));
         if u == req.updates || (req.every > 0 && u % req.every == 0) {
-            let point = evaluate(&mut sac, &tests, g, u, loss_sum / f64::from(loss_n.max(1)))?;
+            let point = evaluate(
+                &mut sac,
+                &tests,
+                g,
+                req.local_px,
+                u,
+                loss_sum / f64::from(loss_n.max(1)),
+            )?;
             (loss_sum, loss_n) = (0.0, 0);
             progress(FitProgress::Point(point.clone()));
             curve.push(point);
@@ -443,6 +465,7 @@ fn evaluate(
     sac: &mut explorllm_rl::Sac,
     tests: &[TestScene],
     g: usize,
+    local_px: f32,
     updates: u32,
     critic_loss: f64,
 ) -> Result<FitPoint> {
@@ -450,6 +473,8 @@ fn evaluate(
         chance: f64,
         best: bool,
         mode: bool,
+        local_best: bool,
+        local_chance: f64,
         accuracy: f64,
     }
     let mut by: BTreeMap<String, Vec<Row>> = BTreeMap::new();
@@ -475,6 +500,12 @@ fn evaluate(
             p.mu[RESIDUAL_X].tanh() * RESIDUAL_PX,
             p.mu[RESIDUAL_Y].tanh() * RESIDUAL_PX,
         );
+        let near = crate::qmap::local_points(g, [mx, my], local_px);
+        let local_i = near
+            .iter()
+            .copied()
+            .max_by(|&a, &b| q[a].total_cmp(&q[b]))
+            .unwrap_or(best_i);
         let n = (g * g) as f64;
         let right = q
             .iter()
@@ -486,6 +517,9 @@ fn evaluate(
             best: t.holds[best_i],
             // residual_grid is row by row: y outer, x inner.
             mode: t.holds[nearest(mx, g) + g * nearest(my, g)],
+            local_best: t.holds[local_i],
+            local_chance: near.iter().filter(|&&i| t.holds[i]).count() as f64
+                / near.len().max(1) as f64,
             accuracy: right / n,
         });
     }
@@ -497,6 +531,8 @@ fn evaluate(
             chance: rows.iter().map(|r| r.chance).sum::<f64>() / n,
             best_holds: rows.iter().filter(|r| r.best).count() as f64 / n,
             mode_holds: rows.iter().filter(|r| r.mode).count() as f64 / n,
+            local_best_holds: rows.iter().filter(|r| r.local_best).count() as f64 / n,
+            local_chance: rows.iter().map(|r| r.local_chance).sum::<f64>() / n,
             accuracy: rows.iter().map(|r| r.accuracy).sum::<f64>() / n,
         }
     };

@@ -20,6 +20,13 @@
 //! one-σ box and the critic's best residual marked; the summary says per
 //! letter how often the mode and the critic's best point are graspable.
 //!
+//! The best point over the whole grid can lie where the run never picked,
+//! so its Q is an extrapolation (`explorllm grasp-fit --spread-px` shows
+//! a critic fitted only near the crop's centre whose whole-grid best never
+//! holds). The local measure takes the best grid point within `local_px`
+//! of the mode instead, beside the share of those points that hold (the
+//! local chance): whether the critic ranks the residuals the actor samples.
+//!
 //! This is how the O's failure mode shows itself: a ring of high Q around
 //! the hole, and the deterministic action in the hole.
 
@@ -57,6 +64,12 @@ pub struct QmapRequest {
     /// actor in the episode (0: the first scene). Episodes that end or run
     /// out of steps before it are skipped.
     pub after_places: u32,
+    /// Radius, px, of the neighbourhood of the mode in which the critic's
+    /// local best point is taken (> 0). The whole grid's best point lies
+    /// where the run may have no picks at all, so its Q is extrapolated;
+    /// the local best says whether the critic ranks the residuals the
+    /// actor actually samples.
+    pub local_px: f32,
     /// Folder for the PNGs and `qmap.jsonl`.
     pub out: PathBuf,
 }
@@ -90,11 +103,23 @@ pub struct QmapScene {
     pub mode_graspable: bool,
     /// Whether the cup would hold at the critic's best residual.
     pub best_graspable: bool,
+    /// The grid residual with the highest `min(Q₁, Q₂)` within
+    /// `local_px` of the mode (the nearest grid point when none is that
+    /// close), pixels.
+    pub local_best_px: [f32; 2],
+    /// Whether the cup would hold there.
+    pub local_best_graspable: bool,
+    /// Fraction of the grid points within `local_px` of the mode where the
+    /// cup would hold: what a point drawn near the mode achieves.
+    pub local_graspable_fraction: f32,
     /// With a hold head (`pick_hold_coef`) or a grasp critic
     /// (`grasp_critic_coef`): whether the cup would hold at the grid
     /// residual it rates likeliest to hold.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub hold_best_graspable: Option<bool>,
+    /// The same within `local_px` of the mode.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hold_local_best_graspable: Option<bool>,
     /// Fraction of the grid where the cup would hold.
     pub graspable_fraction: f32,
     /// The PNG written.
@@ -112,9 +137,16 @@ pub struct QmapLetter {
     pub mode_graspable: f64,
     /// Fraction in which the critic's best grid point is graspable.
     pub best_graspable: f64,
+    /// Fraction in which the critic's best grid point near the mode is graspable.
+    pub local_best_graspable: f64,
+    /// Mean share of the grid points near the mode that are graspable (local chance).
+    pub local_chance: f64,
     /// With a hold head or a grasp critic: fraction in which its likeliest grid point is graspable.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub hold_best_graspable: Option<f64>,
+    /// The same within `local_px` of the mode.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hold_local_best_graspable: Option<f64>,
     /// Mean σ of the residual (both axes), pixels.
     pub mean_sigma_px: f64,
     /// Mean distance of the mode from the detected centre, pixels.
@@ -493,6 +525,12 @@ pub fn trained_sac(
 /// built-in SAC) and writes the PNGs and `qmap.jsonl` into `req.out`.
 pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<QmapReport> {
     crate::critic_select::check_grid(req.grid).map_err(|e| Error::Usage(format!("--{e}")))?;
+    if !(req.local_px.is_finite() && req.local_px > 0.0) {
+        return Err(Error::Usage(format!(
+            "--local-px must be a positive radius in pixels (got {})",
+            req.local_px
+        )));
+    }
     let dir = checkpoint::resolve(source)?;
     let c: checkpoint::Loaded<LoopState> = checkpoint::load(&dir)?;
     // The scenes of an evaluation: `[eval.sim_settings]` over the simulator's.
@@ -580,6 +618,28 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
         ];
         let mode_graspable = holds(mode_px[0], mode_px[1]);
         let best_graspable = grasp[best_i];
+        let px_of = |i: usize| {
+            [
+                (-1.0 + (i % g) as f32 * step) * RESIDUAL_PX,
+                (-1.0 + (i / g) as f32 * step) * RESIDUAL_PX,
+            ]
+        };
+        let near = local_points(g, mode_px, req.local_px);
+        let local_i = near
+            .iter()
+            .copied()
+            .max_by(|&a, &b| q[a].total_cmp(&q[b]))
+            .unwrap_or(best_i);
+        let hold_local_best_graspable = (p.hold.len() >= g * g)
+            .then(|| {
+                near.iter()
+                    .copied()
+                    .max_by(|&a, &b| p.hold[a].total_cmp(&p.hold[b]))
+                    .map(|i| grasp[i])
+            })
+            .flatten();
+        let local_graspable_fraction =
+            near.iter().filter(|&&i| grasp[i]).count() as f32 / near.len().max(1) as f32;
         // The hold head's or the grasp critic's likeliest grid point (its last row is the mode's).
         let hold_best_graspable = p.hold[..p.hold.len().min(g * g)]
             .iter()
@@ -670,7 +730,11 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
             q_worst,
             mode_graspable,
             best_graspable,
+            local_best_px: px_of(local_i),
+            local_best_graspable: grasp[local_i],
+            local_graspable_fraction,
             hold_best_graspable,
+            hold_local_best_graspable,
             graspable_fraction: grasp.iter().filter(|&&h| h).count() as f32 / (g * g) as f32,
             png: png.display().to_string(),
         });
@@ -726,6 +790,36 @@ fn play_places(
     Ok(Some(step))
 }
 
+/// The grid indices (row by row, x fastest, over ±[`RESIDUAL_PX`] on `g`
+/// points per axis) within `radius` px of `centre`; the nearest one alone
+/// when none is that close.
+pub(crate) fn local_points(g: usize, centre: [f32; 2], radius: f32) -> Vec<usize> {
+    let step = 2.0 * RESIDUAL_PX / (g - 1) as f32;
+    let at = |i: usize| {
+        (
+            -RESIDUAL_PX + (i % g) as f32 * step - centre[0],
+            -RESIDUAL_PX + (i / g) as f32 * step - centre[1],
+        )
+    };
+    let near: Vec<usize> = (0..g * g)
+        .filter(|&i| {
+            let (dx, dy) = at(i);
+            dx.hypot(dy) <= radius
+        })
+        .collect();
+    if !near.is_empty() {
+        return near;
+    }
+    (0..g * g)
+        .min_by(|&a, &b| {
+            let (ax, ay) = at(a);
+            let (bx, by) = at(b);
+            ax.hypot(ay).total_cmp(&bx.hypot(by))
+        })
+        .into_iter()
+        .collect()
+}
+
 /// Aggregates the right picks per letter.
 fn per_letter(scenes: &[QmapScene]) -> Vec<QmapLetter> {
     let mut by: BTreeMap<&str, Vec<&QmapScene>> = BTreeMap::new();
@@ -744,10 +838,16 @@ fn per_letter(scenes: &[QmapScene]) -> Vec<QmapLetter> {
                 scenes: v.len() as u32,
                 mode_graspable: frac(&|s| s.mode_graspable),
                 best_graspable: frac(&|s| s.best_graspable),
+                local_best_graspable: frac(&|s| s.local_best_graspable),
+                local_chance: mean(&|s| f64::from(s.local_graspable_fraction)),
                 hold_best_graspable: v
                     .iter()
                     .all(|s| s.hold_best_graspable.is_some())
                     .then(|| frac(&|s| s.hold_best_graspable == Some(true))),
+                hold_local_best_graspable: v
+                    .iter()
+                    .all(|s| s.hold_local_best_graspable.is_some())
+                    .then(|| frac(&|s| s.hold_local_best_graspable == Some(true))),
                 mean_sigma_px: mean(&|s| f64::from(s.sigma_px[0] + s.sigma_px[1]) / 2.0),
                 mean_mode_radius_px: mean(&|s| radius(s.mode_px)),
                 mean_best_radius_px: mean(&|s| radius(s.best_q_px)),
@@ -818,7 +918,11 @@ mod tests {
             q_worst: -1.0,
             mode_graspable: mode,
             best_graspable: true,
+            local_best_px: [3.0, 4.0],
+            local_best_graspable: !mode,
+            local_graspable_fraction: 0.5,
             hold_best_graspable: None,
+            hold_local_best_graspable: None,
             graspable_fraction: 0.3,
             png: String::new(),
         };
@@ -832,9 +936,29 @@ mod tests {
         assert_eq!((v[0].object.as_str(), v[0].scenes), ("O", 2));
         assert_eq!(v[0].mode_graspable, 0.5);
         assert_eq!(v[0].best_graspable, 1.0);
+        assert_eq!(v[0].local_best_graspable, 0.5);
+        assert_eq!(v[0].local_chance, 0.5);
         assert_eq!(v[0].mean_sigma_px, 2.0);
         assert_eq!(v[0].mean_mode_radius_px, 5.0);
         assert_eq!(v[0].mean_best_radius_px, 10.0);
         assert_eq!(v[1].mode_graspable, 1.0);
+    }
+
+    #[test]
+    fn local_points_are_the_grid_near_the_mode() {
+        // 29 points per axis: one per pixel of ±14 px.
+        let near = local_points(29, [0.0, 0.0], 1.0);
+        // The centre and its four neighbours one pixel away.
+        assert_eq!(near.len(), 5);
+        assert!(near.contains(&(14 + 29 * 14)));
+        let near = local_points(29, [14.0, 14.0], 2.0);
+        // A corner keeps the quarter disc inside the square: (0,0), (1,0),
+        // (2,0), (0,1), (1,1), (0,2) back from the corner.
+        assert_eq!(near.len(), 6);
+        assert!(near.iter().all(|&i| i % 29 >= 26 && i / 29 >= 26));
+        // Closer than any point: the nearest grid point alone.
+        let near = local_points(3, [5.0, -9.0], 0.5);
+        assert_eq!(near, vec![1]);
+        assert_eq!(local_points(29, [0.3, 0.2], 3.0).len(), 29);
     }
 }
