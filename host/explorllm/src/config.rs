@@ -315,8 +315,9 @@ pub struct TrainSection {
     /// (SH, seeds 0 and 1, with and without `rotation_augment`,
     /// docs/results/sh-research): the mode stayed level and the critic's
     /// best point on the R and the V held in 0.58–0.72 of scenes (grasp-fit
-    /// 0.92), so the coverage is not what the RL critic lacks. Not the
-    /// paper's method; absent = 0.
+    /// 0.92). With the residual grasp critic as well (seed 0) the critics
+    /// ranked the R and the V near the mode and the mode fell to 0.61 /
+    /// 0.54 (0.71 / 0.60 without). Not the paper's method; absent = 0.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub uniform_residual: Option<f64>,
 }

@@ -100,6 +100,10 @@ pub struct SacConfig {
     pub residual_entropy_dims: usize,
     /// Target entropy of the last [`SacConfig::residual_entropy_dims`]
     /// dimensions; `None` = `−residual_entropy_dims` (SB3's rule applied to them).
+    /// Measured on SH (seed 0, the instructed hold-head config): −1 keeps
+    /// the residual's σ at 1.5–2.5 px by 45k; +0.5 keeps it at 5–6.5 px and
+    /// lowered the mode from 0.79 / 0.68 to 0.49 / 0.48, sampled actions
+    /// unchanged (`docs/results/sh-research/README.md`).
     pub residual_target_entropy: Option<f64>,
     /// Initial α of those dimensions; `None` = `ent_coef_init`. Learned
     /// when `learn_ent_coef` is, fixed otherwise.
