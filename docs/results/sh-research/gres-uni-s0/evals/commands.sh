@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
-# After an SH run of the residual grasp-critic config with uniform residuals (run folder runs/s40/NAME, release
-# build with grasp_critic_residual: `explorllm-s40b train NAME.toml --out NAME --quiet`):
+# After an SH run in runs/s40/NAME (the residual grasp critic with uniform residuals,
+# gres-uni-sN, or the hold-head config with a wider residual σ, wide-s0; `explorllm-s40b train` for gres-uni-s0, `explorllm-s40c train` for the others, the same training code):
 # export the agent and evaluate it from the export, 50 episodes, pixel detector
 # unless said: the mode and the mode with retries sampled after a miss on
 # evaluation seeds 0-2, sampled actions and noisy ground truth (seed 0),
 # unseen colours and letters (the mode, seed 0), and the critic's and the grasp
 # critic's best residual against the mode's (`qmap`, 50 scenes).
-# Usage: after-gres.sh NAME (gres-uni-s0, gres-rot-uni-s0)
+# Usage: after-gres.sh NAME (gres-uni-s0, gres-uni-s1, wide-s0)
 set -u
 N=$1
 cd /work/main
