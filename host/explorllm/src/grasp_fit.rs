@@ -32,9 +32,10 @@
 //! square, each scene's picks lie in a Gaussian of a few pixels around one
 //! centre per scene (drawn uniformly from the square, or the crop's
 //! centre), as an RL run's picks lie around the actor's residual. The
-//! held-out measures stay over the whole grid, as `explorllm qmap` takes
-//! them, so the two draws tell whether picks spread over the square are
-//! what lets the critic rank residuals.
+//! held-out measures are taken over the whole grid and, as with
+//! `explorllm qmap --local-px`, among the grid points near the actor's
+//! mode, so the draws tell whether picks spread over the square are what
+//! lets the critic rank residuals, far from and near the mode.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
