@@ -584,12 +584,17 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
         let (ox, oy) = perceived.crop_origins[obj];
         let to_crop = |rx: f32, ry: f32| (centre.x + rx - ox as f32, centre.y + ry - oy as f32);
         let holds = |rx: f32, ry: f32| oracle.holds(&perceived, obj, rx, ry);
+        // A grid index's residual, px (row by row, x fastest).
+        let px_of = |i: usize| {
+            [
+                (-1.0 + (i % g) as f32 * step) * RESIDUAL_PX,
+                (-1.0 + (i / g) as f32 * step) * RESIDUAL_PX,
+            ]
+        };
         let grasp: Vec<bool> = (0..g * g)
             .map(|i| {
-                holds(
-                    (-1.0 + (i % g) as f32 * step) * RESIDUAL_PX,
-                    (-1.0 + (i / g) as f32 * step) * RESIDUAL_PX,
-                )
+                let [rx, ry] = px_of(i);
+                holds(rx, ry)
             })
             .collect();
         let (best_i, q_best) = q
@@ -599,10 +604,7 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
             .max_by(|a, b| a.1.total_cmp(&b.1))
             .unwrap_or((0, f32::NAN));
         let q_worst = q.iter().copied().fold(f32::INFINITY, f32::min);
-        let best_px = [
-            (-1.0 + (best_i % g) as f32 * step) * RESIDUAL_PX,
-            (-1.0 + (best_i / g) as f32 * step) * RESIDUAL_PX,
-        ];
+        let best_px = px_of(best_i);
         let (ix, iy) = (1 + NUM_OBJECTS, 2 + NUM_OBJECTS);
         let mode_px = [decoded.residual.x, decoded.residual.y];
         // σ in action units at the mode: d tanh(u)/du · σ.
@@ -618,12 +620,6 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
         ];
         let mode_graspable = holds(mode_px[0], mode_px[1]);
         let best_graspable = grasp[best_i];
-        let px_of = |i: usize| {
-            [
-                (-1.0 + (i % g) as f32 * step) * RESIDUAL_PX,
-                (-1.0 + (i / g) as f32 * step) * RESIDUAL_PX,
-            ]
-        };
         let near = local_points(g, mode_px, req.local_px);
         let local_i = near
             .iter()
