@@ -262,12 +262,7 @@ pub fn grasp_fit(
             "--scenes, --residuals, --updates and --test-scenes must all be at least 1".into(),
         ));
     }
-    if !(req.local_px.is_finite() && req.local_px > 0.0) {
-        return Err(Error::Usage(format!(
-            "--local-px must be a positive radius in pixels (got {})",
-            req.local_px
-        )));
-    }
+    crate::qmap::check_local_px(req.local_px)?;
     if let ResidualDraw::Around { sigma_px, .. } = req.draw
         && !(sigma_px.is_finite() && sigma_px > 0.0)
     {
@@ -501,12 +496,7 @@ fn evaluate(
             p.mu[RESIDUAL_X].tanh() * RESIDUAL_PX,
             p.mu[RESIDUAL_Y].tanh() * RESIDUAL_PX,
         );
-        let near = crate::qmap::local_points(g, [mx, my], local_px);
-        let local_i = near
-            .iter()
-            .copied()
-            .max_by(|&a, &b| q[a].total_cmp(&q[b]))
-            .unwrap_or(best_i);
+        let near = crate::qmap::Neighbourhood::new(g, [mx, my], local_px);
         let n = (g * g) as f64;
         let right = q
             .iter()
@@ -518,9 +508,8 @@ fn evaluate(
             best: t.holds[best_i],
             // residual_grid is row by row: y outer, x inner.
             mode: t.holds[nearest(mx, g) + g * nearest(my, g)],
-            local_best: t.holds[local_i],
-            local_chance: near.iter().filter(|&&i| t.holds[i]).count() as f64
-                / near.len().max(1) as f64,
+            local_best: t.holds[near.best(&q)],
+            local_chance: near.chance(&t.holds),
             accuracy: right / n,
         });
     }

@@ -525,12 +525,7 @@ pub fn trained_sac(
 /// built-in SAC) and writes the PNGs and `qmap.jsonl` into `req.out`.
 pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<QmapReport> {
     crate::critic_select::check_grid(req.grid).map_err(|e| Error::Usage(format!("--{e}")))?;
-    if !(req.local_px.is_finite() && req.local_px > 0.0) {
-        return Err(Error::Usage(format!(
-            "--local-px must be a positive radius in pixels (got {})",
-            req.local_px
-        )));
-    }
+    check_local_px(req.local_px)?;
     let dir = checkpoint::resolve(source)?;
     let c: checkpoint::Loaded<LoopState> = checkpoint::load(&dir)?;
     // The scenes of an evaluation: `[eval.sim_settings]` over the simulator's.
@@ -620,22 +615,10 @@ pub fn qmap(source: &Path, registry: &Registry, req: &QmapRequest) -> Result<Qma
         ];
         let mode_graspable = holds(mode_px[0], mode_px[1]);
         let best_graspable = grasp[best_i];
-        let near = local_points(g, mode_px, req.local_px);
-        let local_i = near
-            .iter()
-            .copied()
-            .max_by(|&a, &b| q[a].total_cmp(&q[b]))
-            .unwrap_or(best_i);
-        let hold_local_best_graspable = (p.hold.len() >= g * g)
-            .then(|| {
-                near.iter()
-                    .copied()
-                    .max_by(|&a, &b| p.hold[a].total_cmp(&p.hold[b]))
-                    .map(|i| grasp[i])
-            })
-            .flatten();
-        let local_graspable_fraction =
-            near.iter().filter(|&&i| grasp[i]).count() as f32 / near.len().max(1) as f32;
+        let near = Neighbourhood::new(g, mode_px, req.local_px);
+        let local_i = near.best(&q);
+        let hold_local_best_graspable = (p.hold.len() >= g * g).then(|| grasp[near.best(&p.hold)]);
+        let local_graspable_fraction = near.chance(&grasp) as f32;
         // The hold head's or the grasp critic's likeliest grid point (its last row is the mode's).
         let hold_best_graspable = p.hold[..p.hold.len().min(g * g)]
             .iter()
@@ -786,10 +769,47 @@ fn play_places(
     Ok(Some(step))
 }
 
+/// Refuses a `--local-px` that is not a positive number of pixels.
+pub(crate) fn check_local_px(radius: f32) -> Result<()> {
+    if radius.is_finite() && radius > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::Usage(format!(
+            "--local-px must be a positive radius in pixels (got {radius})"
+        )))
+    }
+}
+
+/// The grid points near the actor's mode, where the local measures of
+/// `qmap` and `grasp-fit` are taken.
+pub(crate) struct Neighbourhood(Vec<usize>);
+
+impl Neighbourhood {
+    /// The points of a `g`-point grid within `radius` px of `centre`
+    /// ([`local_points`]: never empty).
+    pub(crate) fn new(g: usize, centre: [f32; 2], radius: f32) -> Self {
+        Self(local_points(g, centre, radius))
+    }
+
+    /// The grid index of the highest score among them.
+    pub(crate) fn best(&self, scores: &[f32]) -> usize {
+        self.0
+            .iter()
+            .copied()
+            .max_by(|&a, &b| scores[a].total_cmp(&scores[b]))
+            .expect("a neighbourhood holds at least the nearest grid point")
+    }
+
+    /// The share of them where the cup holds (the local chance).
+    pub(crate) fn chance(&self, holds: &[bool]) -> f64 {
+        self.0.iter().filter(|&&i| holds[i]).count() as f64 / self.0.len() as f64
+    }
+}
+
 /// The grid indices (row by row, x fastest, over ±[`RESIDUAL_PX`] on `g`
 /// points per axis) within `radius` px of `centre`; the nearest one alone
 /// when none is that close.
-pub(crate) fn local_points(g: usize, centre: [f32; 2], radius: f32) -> Vec<usize> {
+fn local_points(g: usize, centre: [f32; 2], radius: f32) -> Vec<usize> {
     let step = 2.0 * RESIDUAL_PX / (g - 1) as f32;
     let at = |i: usize| {
         (
