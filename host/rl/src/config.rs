@@ -246,6 +246,53 @@ pub struct SacConfig {
     /// false.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub grasp_critic_residual: bool,
+    /// Weight κ of a regression of the actor's mean residual onto the
+    /// critic's best residual (0, the default: off, the paper). On up to
+    /// `residual_argmax_rows` rows of each minibatch whose stored action is
+    /// a pick of the instructed object ([`crate::obs::instructed_picks`]),
+    /// the critic rates that action with its residual replaced by each
+    /// point of a `residual_argmax_grid` × `residual_argmax_grid` grid over
+    /// the residual square (cell centres), and the actor's loss gains
+    /// `κ · mean over those rows of ‖tanh μ_res(s) − g*(s)‖²`, g* the grid
+    /// point of the largest `min(Q₁, Q₂)`, or of `min(G₁, G₂)` when there is
+    /// a grasp critic (`grasp_critic_coef`). The gradient reaches the mean
+    /// of the residual's two dimensions only. Why: SAC's actor follows the
+    /// critic's gradient at its own samples, a local signal; on labelled
+    /// picks (`explorllm grasp-fit`) the critic's best point holds in
+    /// 0.94–0.98 of held-out scenes while the actor's mode, following it,
+    /// holds in 0.68–0.78, the R and the V the furthest behind
+    /// (`docs/results/sh-research/README.md`, "What the network can
+    /// learn"). A target found by search over the whole square is the
+    /// critic's greedy action, as in QT-Opt's cross-entropy maximisation
+    /// (Kalashnikov et al., 2018), distilled into the actor's mean, as
+    /// AWAC and TD3+BC add a regression term to the actor's objective. The
+    /// search costs `rows · grid²` evaluations of the twin heads per
+    /// update (7 200 with the defaults). Not the paper's method; attention
+    /// network only. Left out of the manifest when 0.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub residual_argmax_coef: f64,
+    /// Points per side of the grid that `residual_argmax_coef` searches
+    /// (default 15: the ±14 px square at 1.87 px). Left out of the
+    /// manifest at its default.
+    #[serde(skip_serializing_if = "is_default_argmax_grid")]
+    pub residual_argmax_grid: usize,
+    /// The most minibatch rows that `residual_argmax_coef` searches per
+    /// update (default 32). Left out of the manifest at its default.
+    #[serde(skip_serializing_if = "is_default_argmax_rows")]
+    pub residual_argmax_rows: usize,
+    /// Weight β of a proximal term in `residual_argmax_coef`'s search: the
+    /// best point is the one of the largest `min Qᵢ(g) − β · ‖g − tanh
+    /// μ_res‖²` (residual in action units, ±1 for ±14 px), so that among
+    /// points the critic rates alike the one nearest the actor's mean is
+    /// the target (default 1). Why: with β = 0 the search's best point jumps
+    /// between strokes and around the O's ring that the critic rates within
+    /// a hair of each other, and the regression onto such targets takes the
+    /// mean to their average, the crop's centre (in `explorllm grasp-fit`
+    /// the mode fell from 0.68 to 0.38 of held-out scenes while the
+    /// critic's best point held in 0.94; `docs/results/sh-research/README.md`).
+    /// Left out of the manifest at its default.
+    #[serde(skip_serializing_if = "is_default_argmax_proximal")]
+    pub residual_argmax_proximal: f64,
     /// The observations carry the miss memory
     /// ([`explorllm_api::AgentObservation::missed`]: per object whether its
     /// last pick in this scene missed, and that pick's residual), and each
@@ -299,6 +346,10 @@ impl Default for SacConfig {
             pick_hold_label: HoldLabel::Any,
             grasp_critic_coef: 0.0,
             grasp_critic_residual: false,
+            residual_argmax_coef: 0.0,
+            residual_argmax_grid: DEFAULT_ARGMAX_GRID,
+            residual_argmax_rows: DEFAULT_ARGMAX_ROWS,
+            residual_argmax_proximal: DEFAULT_ARGMAX_PROXIMAL,
             miss_memory: false,
             adam_beta1: 0.9,
             adam_beta2: 0.999,
@@ -474,6 +525,42 @@ impl SacConfig {
                     .into(),
             );
         }
+        if !(self.residual_argmax_coef.is_finite() && self.residual_argmax_coef >= 0.0) {
+            return Err(format!(
+                "residual_argmax_coef must be 0 (off) or positive, got {}",
+                self.residual_argmax_coef
+            ));
+        }
+        if self.residual_argmax_coef > 0.0 {
+            if !matches!(self.policy, PolicyKind::Attention { .. }) || self.action_dim < 3 {
+                return Err(
+                    "residual_argmax_coef searches the residual of the attention policy's \
+                     picks: it needs the attention policy; set it to 0 for an MLP policy"
+                        .into(),
+                );
+            }
+            if !(2..=64).contains(&self.residual_argmax_grid) {
+                return Err(format!(
+                    "residual_argmax_grid is the points per side of the searched grid and must \
+                     be 2 to 64, got {}",
+                    self.residual_argmax_grid
+                ));
+            }
+            if !(self.residual_argmax_proximal.is_finite() && self.residual_argmax_proximal >= 0.0)
+            {
+                return Err(format!(
+                    "residual_argmax_proximal must be 0 (the plain search) or positive, got {}",
+                    self.residual_argmax_proximal
+                ));
+            }
+            if self.residual_argmax_rows == 0 {
+                return Err(
+                    "residual_argmax_rows must be at least 1 (the minibatch rows searched per \
+                     update); set residual_argmax_coef = 0 to turn the search off"
+                        .into(),
+                );
+            }
+        }
         if self.crop_keypoints && !matches!(self.policy, PolicyKind::Attention { .. }) {
             return Err(
                 "crop_keypoints reads the attention observation's crops: it needs the \
@@ -501,4 +588,24 @@ impl SacConfig {
 /// Serde's test for leaving a zero weight out of the manifest.
 fn is_zero(v: &f64) -> bool {
     *v == 0.0
+}
+
+/// [`SacConfig::residual_argmax_grid`]'s default.
+const DEFAULT_ARGMAX_GRID: usize = 15;
+/// [`SacConfig::residual_argmax_rows`]'s default.
+const DEFAULT_ARGMAX_ROWS: usize = 32;
+
+fn is_default_argmax_grid(v: &usize) -> bool {
+    *v == DEFAULT_ARGMAX_GRID
+}
+
+fn is_default_argmax_rows(v: &usize) -> bool {
+    *v == DEFAULT_ARGMAX_ROWS
+}
+
+/// [`SacConfig::residual_argmax_proximal`]'s default.
+const DEFAULT_ARGMAX_PROXIMAL: f64 = 1.0;
+
+fn is_default_argmax_proximal(v: &f64) -> bool {
+    *v == DEFAULT_ARGMAX_PROXIMAL
 }

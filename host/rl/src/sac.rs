@@ -233,6 +233,74 @@ pub fn squash_rows_backward(
     )
 }
 
+/// The search of [`SacConfig::residual_argmax_coef`]: on up to `max_rows`
+/// rows with `rows[r]` true, `net`'s `min(Q₁, Q₂)` of the stored action
+/// with its residual (the last two dimensions) replaced by each cell centre
+/// of a `grid` × `grid` grid over `[-1, 1]²`, less `proximal` times the
+/// squared distance from the actor's mean residual `tanh μ`; per row its
+/// best point, and
+/// the metrics `argmax_rows` (the searched rows' share of the batch) and
+/// `argmax_distance_px` (the mean distance from the mean residual to the
+/// best point, in pixels of the ±14 px range).
+fn best_residuals(
+    net: &crate::network::Critic,
+    feats: &[f32],
+    actions: &[f32],
+    mu: &[f32],
+    rows: &[bool],
+    grid: usize,
+    max_rows: usize,
+    proximal: f32,
+) -> Result<(Vec<(usize, [f32; 2])>, Vec<(String, f64)>), RlError> {
+    let n = rows.len();
+    let a = actions.len() / n.max(1);
+    let chosen: Vec<usize> = (0..n).filter(|&r| rows[r]).take(max_rows).collect();
+    if chosen.is_empty() || a < 2 {
+        return Ok((Vec::new(), Vec::new()));
+    }
+    let w = feats.len() / n;
+    let centres: Vec<f32> = (0..grid)
+        .map(|k| -1.0 + (2 * k + 1) as f32 / grid as f32)
+        .collect();
+    let points = grid * grid;
+    let m = chosen.len() * points;
+    let (mut xf, mut xa) = (Vec::with_capacity(m * w), Vec::with_capacity(m * a));
+    for &r in &chosen {
+        let act = &actions[r * a..(r + 1) * a];
+        for &gy in &centres {
+            for &gx in &centres {
+                xf.extend_from_slice(&feats[r * w..(r + 1) * w]);
+                xa.extend_from_slice(&act[..a - 2]);
+                xa.extend_from_slice(&[gx, gy]);
+            }
+        }
+    }
+    let x = concat_rows(&xf, &xa, m)?;
+    let [(q1, _), (q2, _)] = net.q_values(&x)?;
+    let mut targets = Vec::with_capacity(chosen.len());
+    let mut distance = 0.0f64;
+    for (i, &r) in chosen.iter().enumerate() {
+        let (mx, my) = (mu[r * a + a - 2].tanh(), mu[r * a + a - 1].tanh());
+        let score = |p: usize| {
+            let (dx, dy) = (centres[p % grid] - mx, centres[p / grid] - my);
+            q1[i * points + p].min(q2[i * points + p]) - proximal * (dx * dx + dy * dy)
+        };
+        let best = (0..points)
+            .max_by(|&p, &q| score(p).total_cmp(&score(q)))
+            .unwrap_or(0);
+        let target = [centres[best % grid], centres[best / grid]];
+        distance += f64::from((mx - target[0]).hypot(my - target[1]))
+            * f64::from(explorllm_api::RESIDUAL_PX);
+        targets.push((r, target));
+    }
+    let k = targets.len() as f64;
+    let metrics = vec![
+        ("argmax_rows".to_string(), k / n as f64),
+        ("argmax_distance_px".to_string(), distance / k),
+    ];
+    Ok((targets, metrics))
+}
+
 /// Backward of [`squash_rows_split`]: `d_log_prob` is `∂L/∂` the leading
 /// dimensions' `log π` per row, `d_log_prob_tail` the last `tail`
 /// dimensions' (empty when `tail` is 0).
@@ -1071,9 +1139,31 @@ impl Sac {
                 grasp_metrics.push(("grasp_actor".to_string(), sum / picks as f64));
             }
         }
+        // `residual_argmax_coef`: the critic's best residual, by search over
+        // a grid, for the batch's picks of the instructed object.
+        let (argmax_targets, argmax_metrics) = match objects {
+            Some(objects) if self.cfg.residual_argmax_coef > 0.0 => {
+                let (feats, net) = match (&self.grasp, &grasp_forward) {
+                    (Some(g), Some((_, _, fg))) => (fg.as_slice(), &g.net),
+                    _ => (fc2.as_slice(), &self.critic),
+                };
+                let picks = obs::instructed_picks(&obs_floats, &actions, n, objects, mm, a);
+                best_residuals(
+                    net,
+                    feats,
+                    &actions,
+                    &head.mu,
+                    &picks,
+                    self.cfg.residual_argmax_grid,
+                    self.cfg.residual_argmax_rows,
+                    self.cfg.residual_argmax_proximal as f32,
+                )?
+            }
+            _ => (Vec::new(), Vec::new()),
+        };
         let d_log_prob = vec![alpha * inv_n; n];
         let d_log_prob_res = vec![alpha_res * inv_n; if tail > 0 { n } else { 0 }];
-        let (dmu, dls) = squash_rows_backward_split(
+        let (mut dmu, dls) = squash_rows_backward_split(
             &a_pi,
             &head.log_std_raw,
             &eps,
@@ -1083,6 +1173,22 @@ impl Sac {
             a,
             tail,
         );
+        // κ · mean over the searched rows of ‖tanh μ_res − g*‖², on the mean.
+        if !argmax_targets.is_empty() {
+            let kappa = self.cfg.residual_argmax_coef as f32;
+            let k = argmax_targets.len() as f32;
+            let mut loss = 0.0f32;
+            for &(r, target) in &argmax_targets {
+                for (d, &t) in target.iter().enumerate() {
+                    let j = r * a + a - 2 + d;
+                    let m = head.mu[j].tanh();
+                    let e = m - t;
+                    loss += e * e;
+                    dmu[j] += kappa * 2.0 * e * (1.0 - m * m) / k;
+                }
+            }
+            actor_loss += f64::from(kappa * loss / k);
+        }
         let mut grads = Grads::new();
         let d_feat = self.actor.head_backward(&head, dmu, dls, &mut grads)?;
         if let Some(f_actor) = &f_actor {
@@ -1169,6 +1275,7 @@ impl Sac {
         metrics.extend(residual_metrics);
         metrics.extend(hold_metrics);
         metrics.extend(grasp_metrics);
+        metrics.extend(argmax_metrics);
         Ok(metrics)
     }
 

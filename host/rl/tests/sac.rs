@@ -814,6 +814,127 @@ fn grasp_critic_learns_which_actions_hold_and_leaves_q_alone() -> Result<()> {
     Ok(())
 }
 
+/// `residual_argmax_coef` regresses the actor's mean residual onto the
+/// critic's best grid point for the instructed object's picks: with a
+/// grasp critic that learns that a residual x above 0 holds, the mean's x
+/// moves above 0 and well past where the critic's gradient alone takes it
+/// in the same updates, and the distance to the best point falls. The
+/// search reports its rows and distance only when on; its settings are
+/// checked and stay out of the manifest when off.
+#[test]
+fn residual_argmax_pulls_the_mean_onto_the_critics_best_residual() -> Result<()> {
+    let cfg = SacConfig {
+        batch_size: 64,
+        buffer_size: 1024,
+        grasp_critic_coef: 1.0,
+        pick_hold_label: HoldLabel::Instructed,
+        grasp_critic_residual: true,
+        residual_argmax_grid: 5,
+        ..attention_cfg()
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let probes: Vec<_> = (0..8)
+        .map(|_| {
+            let mut o = random_observation(&mut rng, 6);
+            o.in_hand = vec![0.0; 6];
+            o
+        })
+        .collect();
+    let run = |coef: f64| -> Result<(f64, Vec<f64>, bool)> {
+        let mut sac = Sac::new(
+            SacConfig {
+                residual_argmax_coef: coef,
+                ..cfg.clone()
+            },
+            3,
+        )?;
+        fill_letter_picks(&mut sac, 1024, 5)?;
+        let mut distances = Vec::new();
+        let mut reported = false;
+        for _ in 0..40 {
+            let m = sac.train(10)?;
+            if let Some(d) = metric(&m, "argmax_distance_px") {
+                reported = true;
+                distances.push(d);
+                let rows = metric(&m, "argmax_rows").expect("argmax_rows beside the distance");
+                assert!((0.0..=0.5).contains(&rows), "searched rows {rows}");
+            }
+        }
+        let mut x = 0.0;
+        for o in &probes {
+            let p = sac.probe(o, &[])?;
+            x += f64::from(p.mu[ACTION_DIM - 2].tanh()) / probes.len() as f64;
+        }
+        Ok((x, distances, reported))
+    };
+    let (x_off, _, reported_off) = run(0.0)?;
+    let (x_on, distances, reported_on) = run(2.0)?;
+    assert!(!reported_off, "the search reported metrics while off");
+    assert!(reported_on, "the search reported no metrics while on");
+    assert!(
+        x_on > 0.3 && x_on > x_off + 0.2,
+        "mean residual x with the search {x_on}, without {x_off}"
+    );
+    let early: f64 = distances[..5].iter().sum::<f64>() / 5.0;
+    let late: f64 = distances[distances.len() - 5..].iter().sum::<f64>() / 5.0;
+    assert!(late < early, "distance to the best point {early} -> {late}");
+
+    for (bad, key) in [
+        (
+            SacConfig {
+                residual_argmax_coef: -1.0,
+                ..cfg.clone()
+            },
+            "residual_argmax_coef",
+        ),
+        (
+            SacConfig {
+                residual_argmax_coef: 1.0,
+                residual_argmax_grid: 1,
+                ..cfg.clone()
+            },
+            "residual_argmax_grid",
+        ),
+        (
+            SacConfig {
+                residual_argmax_coef: 1.0,
+                residual_argmax_rows: 0,
+                ..cfg.clone()
+            },
+            "residual_argmax_rows",
+        ),
+        (
+            SacConfig {
+                residual_argmax_coef: 1.0,
+                residual_argmax_proximal: -0.5,
+                ..cfg.clone()
+            },
+            "residual_argmax_proximal",
+        ),
+        (
+            SacConfig {
+                policy: PolicyKind::Mlp { obs_dim: 4 },
+                action_dim: 3,
+                residual_argmax_coef: 1.0,
+                ..SacConfig::default()
+            },
+            "attention",
+        ),
+    ] {
+        let e = bad.validate().unwrap_err();
+        assert!(e.contains(key), "{e}");
+    }
+    let on = SacConfig {
+        residual_argmax_coef: 1.0,
+        ..cfg.clone()
+    };
+    let back: SacConfig = toml::from_str(&toml::to_string(&on)?)?;
+    assert_eq!(back, on);
+    let plain = toml::to_string(&SacConfig::default())?;
+    assert!(!plain.contains("residual_argmax"), "{plain}");
+    Ok(())
+}
+
 /// `n` picks (the primitive always a pick) in observations whose
 /// instructed object is slot 4 (`random_observation`'s goal flags); the
 /// object picked is the action's highest score, and it is held when the
