@@ -267,7 +267,13 @@ pub struct SacConfig {
     /// (Kalashnikov et al., 2018), distilled into the actor's mean, as
     /// AWAC and TD3+BC add a regression term to the actor's objective. The
     /// search costs `rows · grid²` evaluations of the twin heads per
-    /// update (7 200 with the defaults). Not the paper's method; attention
+    /// update (7 200 with the defaults). Measured (same document, "The
+    /// critic's best residual as the actor's target"): on labelled picks,
+    /// κ = 1 and β = 1, the mode holds in 0.84 of held-out scenes against
+    /// 0.68 without the search (with 8 rows of 11 × 11 points too); in
+    /// training, the best SH config with κ = 1, β = 0.1 and 8 rows of
+    /// 11 × 11 points, one seed: 0.86 / 0.64 (NO / AO) against 0.73 / 0.60
+    /// for the same seed without. Not the paper's method; attention
     /// network only. Left out of the manifest when 0.
     #[serde(skip_serializing_if = "is_zero")]
     pub residual_argmax_coef: f64,
@@ -288,9 +294,13 @@ pub struct SacConfig {
     /// between strokes and around the O's ring that the critic rates within
     /// a hair of each other, and the regression onto such targets takes the
     /// mean to their average, the crop's centre (in `explorllm grasp-fit`
-    /// the mode fell from 0.68 to 0.38 of held-out scenes while the
-    /// critic's best point held in 0.94; `docs/results/sh-research/README.md`).
-    /// Left out of the manifest at its default.
+    /// the mode fell from 0.68 to 0.34 of held-out scenes while the
+    /// critic's best point held in 0.94; β = 0.1 ends at 0.72 and β = 3 at
+    /// 0.64, β = 1 at 0.84; `docs/results/sh-research/README.md`). The
+    /// default is for a score that ranges over about 1 between a hold and
+    /// a miss (grasp-fit's labels, a grasp critic); SAC's Q differs by about
+    /// a tenth of that, and the RL config uses 0.1. Left out of the manifest
+    /// at its default.
     #[serde(skip_serializing_if = "is_default_argmax_proximal")]
     pub residual_argmax_proximal: f64,
     /// The observations carry the miss memory

@@ -238,10 +238,10 @@ pub fn squash_rows_backward(
 /// with its residual (the last two dimensions) replaced by each cell centre
 /// of a `grid` × `grid` grid over `[-1, 1]²`, less `proximal` times the
 /// squared distance from the actor's mean residual `tanh μ`; per row its
-/// best point, and
-/// the metrics `argmax_rows` (the searched rows' share of the batch) and
-/// `argmax_distance_px` (the mean distance from the mean residual to the
-/// best point, in pixels of the ±14 px range).
+/// best point, and the metrics `argmax_rows` (the searched rows' share of
+/// the batch) and `argmax_distance_px` (the mean distance from the mean
+/// residual to the best point, in pixels of the ±14 px range).
+#[allow(clippy::too_many_arguments)]
 fn best_residuals(
     net: &crate::network::Critic,
     feats: &[f32],
