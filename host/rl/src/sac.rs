@@ -233,6 +233,10 @@ pub fn squash_rows_backward(
     )
 }
 
+/// The targets of [`SacConfig::residual_argmax_coef`]: per searched row,
+/// its index in the minibatch and the best residual found there.
+type ResidualTargets = Vec<(usize, [f32; 2])>;
+
 /// The search of [`SacConfig::residual_argmax_coef`]: on up to `max_rows`
 /// rows with `rows[r]` true, `net`'s `min(Q₁, Q₂)` of the stored action
 /// with its residual (the last two dimensions) replaced by each cell centre
@@ -251,7 +255,7 @@ fn best_residuals(
     grid: usize,
     max_rows: usize,
     proximal: f32,
-) -> Result<(Vec<(usize, [f32; 2])>, Vec<(String, f64)>), RlError> {
+) -> Result<(ResidualTargets, Vec<(String, f64)>), RlError> {
     let n = rows.len();
     let a = actions.len() / n.max(1);
     let chosen: Vec<usize> = (0..n).filter(|&r| rows[r]).take(max_rows).collect();
