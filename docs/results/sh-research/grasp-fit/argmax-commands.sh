@@ -18,3 +18,5 @@ $X grasp-fit gf-argmax-cheap.toml --scenes 10000 --updates 6000 --every 1000 --o
 $X grasp-fit gf-argmax-cheap-b01.toml --scenes 10000 --updates 6000 --every 1000 --out gf-cheap-b01 --quiet
 # And at beta = 3 (-b3 adds residual_argmax_proximal = 3.0), beside the training run:
 $X grasp-fit gf-argmax-cheap-b3.toml --scenes 10000 --updates 6000 --every 1000 --out gf-cheap-b3 --quiet
+# And at beta = 0.3 (-b03 adds residual_argmax_proximal = 0.3), alone:
+$X grasp-fit gf-argmax-cheap-b03.toml --scenes 10000 --updates 6000 --every 1000 --out gf-cheap-b03 --quiet
