@@ -17,7 +17,10 @@ For each trace file (plain or .gz) it prints, as Markdown:
 - per letter, the first attempts' attach rate and the median distance of the
   residual from the detected centre, for held and missed picks.
 
-usage: scripts/trace-summary.py TRACE.jsonl[.gz]...
+With --pool the files are read as one (e.g. the evaluation seeds 0-2 of one
+agent and start), and one summary is printed for all of them.
+
+usage: scripts/trace-summary.py [--pool] TRACE.jsonl[.gz]...
 """
 import collections
 import gzip
@@ -66,9 +69,9 @@ def median(xs):
     return xs[len(xs) // 2] if xs else float("nan")
 
 
-def summary(path):
-    eps = load(path)
-    print(f"### {path}\n")
+def summary(paths):
+    eps = [e for p in paths for e in load(p)]
+    print(f"### {' + '.join(paths)}\n")
     causes = collections.Counter(cause(e) for e in eps)
     print("| episodes | cause |\n|---|---|")
     for c, n in causes.most_common():
@@ -112,7 +115,10 @@ def summary(path):
 
 
 if __name__ == "__main__":
-    if len(sys.argv) < 2:
+    args = sys.argv[1:]
+    pool = "--pool" in args
+    paths = [a for a in args if a != "--pool"]
+    if not paths:
         sys.exit(__doc__)
-    for p in sys.argv[1:]:
-        summary(p)
+    for group in [paths] if pool else [[p] for p in paths]:
+        summary(group)
