@@ -272,8 +272,11 @@ pub struct SacConfig {
     /// κ = 1 and β = 1, the mode holds in 0.84 of held-out scenes against
     /// 0.68 without the search (with 8 rows of 11 × 11 points too); in
     /// training, the best SH config with κ = 1, β = 0.1 and 8 rows of
-    /// 11 × 11 points, one seed: 0.86 / 0.64 (NO / AO) against 0.73 / 0.60
-    /// for the same seed without. Not the paper's method; attention
+    /// 11 × 11 points, seed 1: 0.86 / 0.64 (NO / AO) against 0.73 / 0.60
+    /// for the same seed without, but over seeds 0–3 0.50 ± 0.33 / 0.42 ±
+    /// 0.24 against 0.67 ± 0.14 / 0.61 ± 0.07: two runs had not learned the
+    /// task by 45 000 steps. Not a remedy on the paper's schedule. Not the
+    /// paper's method; attention
     /// network only. Left out of the manifest when 0.
     #[serde(skip_serializing_if = "is_zero")]
     pub residual_argmax_coef: f64,
