@@ -306,6 +306,21 @@ pub struct SacConfig {
     /// at its default.
     #[serde(skip_serializing_if = "is_default_argmax_proximal")]
     pub residual_argmax_proximal: f64,
+    /// `residual_argmax_coef`'s gradient trains the actor's μ output layer
+    /// only (default false: it goes on through the latent layers and the
+    /// encoder, as the rest of the actor's loss). Why: with the search, two
+    /// of four seeds of the best SH config had not learned the task by
+    /// 45 000 steps (training success 0.60–0.63 where the same seeds
+    /// without it were at 0.98–0.99), and the search's term is the one
+    /// change; it reaches only the residual's two mean dimensions, but
+    /// through the encoder and latent layers that the primitive's and the
+    /// object's dimensions share. Stopped at μ's layer, the shared layers
+    /// learn as without the search, and the search moves only the linear
+    /// read-out of the residual from them, as a target network's head or a
+    /// linear probe is trained on frozen features. Left out of the
+    /// manifest when false.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub residual_argmax_output_only: bool,
     /// The observations carry the miss memory
     /// ([`explorllm_api::AgentObservation::missed`]: per object whether its
     /// last pick in this scene missed, and that pick's residual), and each
@@ -363,6 +378,7 @@ impl Default for SacConfig {
             residual_argmax_grid: DEFAULT_ARGMAX_GRID,
             residual_argmax_rows: DEFAULT_ARGMAX_ROWS,
             residual_argmax_proximal: DEFAULT_ARGMAX_PROXIMAL,
+            residual_argmax_output_only: false,
             miss_memory: false,
             adam_beta1: 0.9,
             adam_beta2: 0.999,
@@ -543,6 +559,14 @@ impl SacConfig {
                 "residual_argmax_coef must be 0 (off) or positive, got {}",
                 self.residual_argmax_coef
             ));
+        }
+        if self.residual_argmax_output_only && self.residual_argmax_coef == 0.0 {
+            return Err(
+                "residual_argmax_output_only chooses where the search's gradient goes, and \
+                 there is no search with residual_argmax_coef = 0: set residual_argmax_coef \
+                 above 0 or drop residual_argmax_output_only"
+                    .into(),
+            );
         }
         if self.residual_argmax_coef > 0.0 {
             if !matches!(self.policy, PolicyKind::Attention { .. }) || self.action_dim < 3 {

@@ -485,7 +485,31 @@ impl Actor {
         dlog_std_raw: Vec<f32>,
         grads: &mut Grads,
     ) -> Result<Vec<f32>> {
-        let a = self.mu.backward(&tape.mu_tape, dmu, grads)?;
+        self.head_backward_split(tape, dmu, None, dlog_std_raw, grads)
+    }
+
+    /// As [`Actor::head_backward`], with a second gradient on μ,
+    /// `dmu_output_only`, that trains the μ layer's parameters and stops
+    /// there: it adds to the μ layer's gradients but not to `∂L/∂features`
+    /// nor to the latent layers' gradients.
+    pub fn head_backward_split(
+        &self,
+        tape: &ActorTape,
+        dmu: Vec<f32>,
+        dmu_output_only: Option<Vec<f32>>,
+        dlog_std_raw: Vec<f32>,
+        grads: &mut Grads,
+    ) -> Result<Vec<f32>> {
+        let a = match dmu_output_only {
+            None => self.mu.backward(&tape.mu_tape, dmu, grads)?,
+            Some(local) => {
+                // The μ layer is linear: its parameter gradients are those of
+                // the sum, its input gradient that of `dmu` alone.
+                let total: Vec<f32> = dmu.iter().zip(&local).map(|(x, y)| x + y).collect();
+                self.mu.backward(&tape.mu_tape, total, grads)?;
+                self.mu.backward_input(&tape.mu_tape, dmu)?
+            }
+        };
         let b = self
             .log_std
             .backward(&tape.log_std_tape, dlog_std_raw, grads)?;

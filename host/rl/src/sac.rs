@@ -1177,24 +1177,33 @@ impl Sac {
             a,
             tail,
         );
-        // κ · mean over the searched rows of ‖tanh μ_res − g*‖², on the mean.
+        // κ · mean over the searched rows of ‖tanh μ_res − g*‖², on the mean;
+        // with `residual_argmax_output_only` its gradient stops at μ's layer.
+        let mut dmu_search = None;
         if !argmax_targets.is_empty() {
             let kappa = self.cfg.residual_argmax_coef as f32;
             let k = argmax_targets.len() as f32;
             let mut loss = 0.0f32;
+            let d = if self.cfg.residual_argmax_output_only {
+                dmu_search.insert(vec![0.0f32; dmu.len()])
+            } else {
+                &mut dmu
+            };
             for &(r, target) in &argmax_targets {
-                for (d, &t) in target.iter().enumerate() {
-                    let j = r * a + a - 2 + d;
+                for (i, &t) in target.iter().enumerate() {
+                    let j = r * a + a - 2 + i;
                     let m = head.mu[j].tanh();
                     let e = m - t;
                     loss += e * e;
-                    dmu[j] += kappa * 2.0 * e * (1.0 - m * m) / k;
+                    d[j] += kappa * 2.0 * e * (1.0 - m * m) / k;
                 }
             }
             actor_loss += f64::from(kappa * loss / k);
         }
         let mut grads = Grads::new();
-        let d_feat = self.actor.head_backward(&head, dmu, dls, &mut grads)?;
+        let d_feat = self
+            .actor
+            .head_backward_split(&head, dmu, dmu_search, dls, &mut grads)?;
         if let Some(f_actor) = &f_actor {
             encoder_grads(
                 f_actor,

@@ -937,6 +937,100 @@ fn residual_argmax_pulls_the_mean_onto_the_critics_best_residual() -> Result<()>
     Ok(())
 }
 
+/// `residual_argmax_output_only` stops the search's gradient at the
+/// actor's μ layer: one update from the same start leaves the actor's
+/// encoder and latent layers as they are without the search and changes
+/// μ's layer, where the search's gradient taken all the way changes the
+/// latent layers too. Over training it still moves the mean residual
+/// toward the critic's best point; it is refused without the search and
+/// stays out of the manifest when false.
+#[test]
+fn residual_argmax_output_only_trains_the_mu_layer_alone() -> Result<()> {
+    let cfg = SacConfig {
+        batch_size: 64,
+        buffer_size: 1024,
+        grasp_critic_coef: 1.0,
+        pick_hold_label: HoldLabel::Instructed,
+        grasp_critic_residual: true,
+        residual_argmax_grid: 5,
+        ..attention_cfg()
+    };
+    let with = |coef: f64, output_only: bool| SacConfig {
+        residual_argmax_coef: coef,
+        residual_argmax_output_only: output_only,
+        ..cfg.clone()
+    };
+    let one = |c: SacConfig| -> Result<Vec<(String, Vec<f32>)>> {
+        let mut sac = Sac::new(c, 3)?;
+        fill_letter_picks(&mut sac, 1024, 5)?;
+        sac.train(1)?;
+        values(sac.actor_parameters())
+    };
+    let is_mu = |name: &str| name.starts_with("mu.") || name.contains(".mu.");
+    let split = |v: &[(String, Vec<f32>)]| -> (Vec<Vec<f32>>, Vec<Vec<f32>>) {
+        let mu = v.iter().filter(|(n, _)| is_mu(n)).map(|(_, x)| x.clone());
+        let rest = v.iter().filter(|(n, _)| !is_mu(n)).map(|(_, x)| x.clone());
+        (mu.collect(), rest.collect())
+    };
+    let (off_mu, off_rest) = split(&one(with(0.0, false))?);
+    let (head_mu, head_rest) = split(&one(with(2.0, true))?);
+    let (_, full_rest) = split(&one(with(2.0, false))?);
+    assert_eq!(off_mu.len(), 2, "the μ layer's weight and bias");
+    assert!(
+        off_rest == head_rest,
+        "the search's gradient reached the latent layers or the encoder"
+    );
+    assert!(
+        off_mu != head_mu,
+        "the search's gradient missed the μ layer"
+    );
+    assert!(
+        off_rest != full_rest,
+        "without output_only the search's gradient should reach the shared layers"
+    );
+
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let probes: Vec<_> = (0..8)
+        .map(|_| {
+            let mut o = random_observation(&mut rng, 6);
+            o.in_hand = vec![0.0; 6];
+            o
+        })
+        .collect();
+    let mean_x = |c: SacConfig| -> Result<f64> {
+        let mut sac = Sac::new(c, 3)?;
+        fill_letter_picks(&mut sac, 1024, 5)?;
+        // More updates than the full search needs (20 × 10): μ's layer
+        // alone, at Adam's learning rate, moves the mean more slowly.
+        for _ in 0..50 {
+            sac.train(10)?;
+        }
+        let mut x = 0.0;
+        for o in &probes {
+            x += f64::from(sac.probe(o, &[])?.mu[ACTION_DIM - 2].tanh()) / probes.len() as f64;
+        }
+        Ok(x)
+    };
+    let (x_off, x_head) = (mean_x(with(0.0, false))?, mean_x(with(2.0, true))?);
+    // Measured: 0.22 against 0.08.
+    assert!(
+        x_head > 0.15 && x_head > x_off + 0.08,
+        "mean residual x with the search at μ's layer {x_head}, without {x_off}"
+    );
+
+    let e = with(0.0, true).validate().unwrap_err();
+    assert!(
+        e.contains("residual_argmax_output_only") && e.contains("residual_argmax_coef"),
+        "{e}"
+    );
+    let on = with(1.0, true);
+    let back: SacConfig = toml::from_str(&toml::to_string(&on)?)?;
+    assert_eq!(back, on);
+    assert!(toml::to_string(&with(1.0, true))?.contains("residual_argmax_output_only = true"));
+    assert!(!toml::to_string(&with(1.0, false))?.contains("residual_argmax_output_only"));
+    Ok(())
+}
+
 /// `n` picks (the primitive always a pick) in observations whose
 /// instructed object is slot 4 (`random_observation`'s goal flags); the
 /// object picked is the action's highest score, and it is held when the
