@@ -317,8 +317,14 @@ pub struct SacConfig {
     /// object's dimensions share. Stopped at μ's layer, the shared layers
     /// learn as without the search, and the search moves only the linear
     /// read-out of the residual from them, as a target network's head or a
-    /// linear probe is trained on frozen features. Left out of the
-    /// manifest when false.
+    /// linear probe is trained on frozen features. Measured (the best SH
+    /// config with the search, 45 000 steps, pixel detector, the mode,
+    /// means over evaluation seeds 0–2, NO / AO): seeds 0 and 3 learned the
+    /// task with it and scored 0.66 / 0.65 and 0.65 / 0.59, against 0.21 /
+    /// 0.21 and 0.23 / 0.21 with the search all the way through and 0.79 /
+    /// 0.68 and 0.46 / 0.51 without the search
+    /// (`docs/results/sh-research/README.md`, "The search's gradient
+    /// stopped at the μ layer"). Left out of the manifest when false.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub residual_argmax_output_only: bool,
     /// The observations carry the miss memory
