@@ -322,7 +322,9 @@ pub struct SacConfig {
     /// means over evaluation seeds 0–2, NO / AO): seeds 0 and 3 learned the
     /// task with it and scored 0.66 / 0.65 and 0.65 / 0.59, against 0.21 /
     /// 0.21 and 0.23 / 0.21 with the search all the way through and 0.79 /
-    /// 0.68 and 0.46 / 0.51 without the search
+    /// 0.68 and 0.46 / 0.51 without the search; seed 1 0.74 / 0.60 (0.86 /
+    /// 0.64 all the way through, 0.73 / 0.60 without): seeds 0, 1, 3 0.68 ±
+    /// 0.05 / 0.62 ± 0.03 against 0.66 ± 0.18 / 0.60 ± 0.08 without, level
     /// (`docs/results/sh-research/README.md`, "The search's gradient
     /// stopped at the μ layer"). Left out of the manifest when false.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
