@@ -101,12 +101,27 @@ pub struct Manifest {
     /// written before the option existed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub grasp_adam_steps: Option<u64>,
+    /// The episodes `residual_argmax_after_success` has counted and whether
+    /// its search has started, when the configuration sets it; absent
+    /// otherwise, and in checkpoints written before the option existed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub argmax_gate: Option<SavedGate>,
     /// Generators: act, update, sample.
     pub rng: [RngState; 3],
     /// Names of the arrays, in order.
     pub tensors: Vec<String>,
     /// SHA-256 of the safetensors bytes, hex.
     pub tensors_sha256: String,
+}
+
+/// The state of `residual_argmax_after_success`'s switch in a [`Manifest`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SavedGate {
+    /// The outcomes of the episodes counted, oldest first: `1` a success,
+    /// `0` not.
+    pub outcomes: String,
+    /// Whether the search has started.
+    pub on: bool,
 }
 
 /// The residual dimensions' entropy coefficient in a [`Manifest`].
@@ -254,6 +269,10 @@ fn encode(sac: &Sac) -> Result<(Manifest, Vec<u8>), RlError> {
         }),
         adam_steps: [sac.actor_opt.t, sac.critic_opt.t],
         grasp_adam_steps: sac.grasp.as_ref().map(|g| g.opt.t),
+        argmax_gate: (sac.cfg.residual_argmax_after_success > 0.0).then(|| {
+            let (outcomes, on) = sac.argmax_gate.to_saved();
+            SavedGate { outcomes, on }
+        }),
         rng: [
             RngState::of(&sac.rng_act),
             RngState::of(&sac.rng_update),
@@ -586,6 +605,11 @@ fn apply(sac: &mut Sac, manifest: &Manifest, tensors: &[u8]) -> Result<(), RlErr
     sac.ent_opt.m = f64::from_bits(manifest.ent_adam[1]);
     sac.ent_opt.v = f64::from_bits(manifest.ent_adam[2]);
     sac.residual_ent = residual;
+    if let Some(g) = &manifest.argmax_gate {
+        sac.argmax_gate
+            .restore(&g.outcomes, g.on)
+            .map_err(RlError::Checkpoint)?;
+    }
     Ok(())
 }
 

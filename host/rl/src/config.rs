@@ -329,6 +329,30 @@ pub struct SacConfig {
     /// stopped at the μ layer"). Left out of the manifest when false.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub residual_argmax_output_only: bool,
+    /// `residual_argmax_coef`'s search waits until the run has learned the
+    /// task: it starts once the share of successful episodes among the last
+    /// `residual_argmax_success_episodes` reaches this value, and stays on
+    /// from then (default 0: the search from the first update). An episode
+    /// counts as a success when it ends terminated rather than truncated
+    /// (the tabletop tasks terminate on success only); the learner counts
+    /// the episodes it observes through [`explorllm_api::Algorithm`]'s
+    /// `observe`, exploration episodes included, as the training log's
+    /// success column does. The count and the switch are saved in
+    /// checkpoints, so a resumed run switches at the same step. Why: with
+    /// the search from the start, seed 1 of the best SH config scored 0.86
+    /// / 0.64 and its first picks held more often (R 0.79, V 0.82), but two
+    /// seeds of four had not learned the task by 45 000 steps; the same
+    /// seeds without the search reached a success of 0.9 over 100 episodes
+    /// at 32 000–36 000 steps, and seed 1 with it at 37 000
+    /// (`docs/results/sh-research/README.md`). Started there, the search
+    /// acts on a run whose primitive and object are learned, to move its
+    /// grasp. Not the paper's method. Left out of the manifest when 0.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub residual_argmax_after_success: f64,
+    /// The episodes over which `residual_argmax_after_success` measures
+    /// the success (default 100). Left out of the manifest at its default.
+    #[serde(skip_serializing_if = "is_default_argmax_success_episodes")]
+    pub residual_argmax_success_episodes: usize,
     /// The observations carry the miss memory
     /// ([`explorllm_api::AgentObservation::missed`]: per object whether its
     /// last pick in this scene missed, and that pick's residual), and each
@@ -387,6 +411,8 @@ impl Default for SacConfig {
             residual_argmax_rows: DEFAULT_ARGMAX_ROWS,
             residual_argmax_proximal: DEFAULT_ARGMAX_PROXIMAL,
             residual_argmax_output_only: false,
+            residual_argmax_after_success: 0.0,
+            residual_argmax_success_episodes: DEFAULT_ARGMAX_SUCCESS_EPISODES,
             miss_memory: false,
             adam_beta1: 0.9,
             adam_beta2: 0.999,
@@ -576,6 +602,30 @@ impl SacConfig {
                     .into(),
             );
         }
+        if !(self.residual_argmax_after_success.is_finite()
+            && (0.0..=1.0).contains(&self.residual_argmax_after_success))
+        {
+            return Err(format!(
+                "residual_argmax_after_success is a share of successful episodes and must be \
+                 0 (the search from the start) to 1, got {}",
+                self.residual_argmax_after_success
+            ));
+        }
+        if self.residual_argmax_after_success > 0.0 && self.residual_argmax_coef == 0.0 {
+            return Err(
+                "residual_argmax_after_success says when the search starts, and there is no \
+                 search with residual_argmax_coef = 0: set residual_argmax_coef above 0 or \
+                 drop residual_argmax_after_success"
+                    .into(),
+            );
+        }
+        if self.residual_argmax_success_episodes == 0 {
+            return Err(
+                "residual_argmax_success_episodes is the episodes the success is measured over \
+                 and must be at least 1 (default 100)"
+                    .into(),
+            );
+        }
         if self.residual_argmax_coef > 0.0 {
             if !matches!(self.policy, PolicyKind::Attention { .. }) || self.action_dim < 3 {
                 return Err(
@@ -646,6 +696,13 @@ fn is_default_argmax_grid(v: &usize) -> bool {
 
 fn is_default_argmax_rows(v: &usize) -> bool {
     *v == DEFAULT_ARGMAX_ROWS
+}
+
+/// [`SacConfig::residual_argmax_success_episodes`]'s default.
+const DEFAULT_ARGMAX_SUCCESS_EPISODES: usize = 100;
+
+fn is_default_argmax_success_episodes(v: &usize) -> bool {
+    *v == DEFAULT_ARGMAX_SUCCESS_EPISODES
 }
 
 /// [`SacConfig::residual_argmax_proximal`]'s default.

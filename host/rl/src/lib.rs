@@ -29,6 +29,7 @@ pub mod buffer;
 pub mod checkpoint;
 pub mod config;
 pub mod error;
+pub mod gate;
 pub mod heads;
 pub mod kernels;
 pub mod network;

@@ -21,6 +21,7 @@ use crate::augment;
 use crate::buffer::{ObsLayout, ObsRecord, ReplayBuffer, Sample};
 use crate::config::{PolicyKind, SacConfig};
 use crate::error::RlError;
+use crate::gate::SuccessGate;
 use crate::heads::{Grads, concat_rows};
 use crate::kernels::KernelPath;
 use crate::network::{
@@ -67,6 +68,9 @@ pub struct Sac {
     pub(crate) seed: u64,
     /// The grasp critic, when [`SacConfig::grasp_critic_coef`] > 0.
     pub(crate) grasp: Option<GraspCritic>,
+    /// When `residual_argmax_coef`'s search starts
+    /// ([`SacConfig::residual_argmax_after_success`]).
+    pub(crate) argmax_gate: SuccessGate,
     path: KernelPath,
 }
 
@@ -496,6 +500,10 @@ impl Sac {
             None
         };
         let buffer = ReplayBuffer::new(Self::layout_of(&cfg), a, cfg.buffer_size);
+        let argmax_gate = SuccessGate::new(
+            cfg.residual_argmax_after_success,
+            cfg.residual_argmax_success_episodes,
+        );
         let fresh_adam = || ScalarAdam {
             t: 0,
             m: 0.0,
@@ -522,6 +530,7 @@ impl Sac {
             updates: 0,
             seed,
             grasp,
+            argmax_gate,
             path,
         })
     }
@@ -1146,7 +1155,7 @@ impl Sac {
         // `residual_argmax_coef`: the critic's best residual, by search over
         // a grid, for the batch's picks of the instructed object.
         let (argmax_targets, argmax_metrics) = match objects {
-            Some(objects) if self.cfg.residual_argmax_coef > 0.0 => {
+            Some(objects) if self.cfg.residual_argmax_coef > 0.0 && self.argmax_gate.is_on() => {
                 let (feats, net) = match (&self.grasp, &grasp_forward) {
                     (Some(g), Some((_, _, fg))) => (fg.as_slice(), &g.net),
                     _ => (fc2.as_slice(), &self.critic),
@@ -1289,6 +1298,12 @@ impl Sac {
         metrics.extend(hold_metrics);
         metrics.extend(grasp_metrics);
         metrics.extend(argmax_metrics);
+        if self.cfg.residual_argmax_after_success > 0.0 {
+            metrics.push((
+                "residual_argmax_on".to_string(),
+                f64::from(u8::from(self.argmax_gate.is_on())),
+            ));
+        }
         Ok(metrics)
     }
 
@@ -1457,7 +1472,11 @@ impl Algorithm for Sac {
     fn observe(&mut self, t: &Transition) -> Result<(), PluginError> {
         let o = self.record_of_agent(&t.observation)?;
         let n = self.record_of_agent(&t.next_observation)?;
-        Ok(self.observe_record(&o, &t.action, t.reward, &n, t.terminated)?)
+        self.observe_record(&o, &t.action, t.reward, &n, t.terminated)?;
+        if t.terminated || t.truncated {
+            self.argmax_gate.record(t.terminated);
+        }
+        Ok(())
     }
 
     fn update(&mut self) -> Result<Vec<Metric>, PluginError> {

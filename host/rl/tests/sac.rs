@@ -1031,6 +1031,138 @@ fn residual_argmax_output_only_trains_the_mu_layer_alone() -> Result<()> {
     Ok(())
 }
 
+/// `residual_argmax_after_success` holds the search back until the share
+/// of successful episodes over the window reaches the threshold: until then
+/// the learner updates bitwise as without the search and reports the switch
+/// off; once the window's episodes succeed often enough the search acts (the
+/// update differs from the one without it) and stays on. The count survives
+/// a checkpoint, so a resumed learner switches at the same episode, and the
+/// settings are checked and stay out of the manifest when 0.
+#[test]
+fn residual_argmax_after_success_waits_for_the_task_to_be_learned() -> Result<()> {
+    let cfg = SacConfig {
+        batch_size: 64,
+        buffer_size: 1024,
+        grasp_critic_coef: 1.0,
+        pick_hold_label: HoldLabel::Instructed,
+        grasp_critic_residual: true,
+        residual_argmax_grid: 5,
+        ..attention_cfg()
+    };
+    let gated = SacConfig {
+        residual_argmax_coef: 2.0,
+        residual_argmax_after_success: 0.75,
+        residual_argmax_success_episodes: 4,
+        ..cfg.clone()
+    };
+    let on = |m: &[explorllm_api::Metric]| metric(m, "residual_argmax_on");
+    let mut a = Sac::new(gated.clone(), 3)?;
+    let mut off = Sac::new(cfg.clone(), 3)?;
+    for s in [&mut a, &mut off] {
+        fill_letter_picks(s, 512, 5)?;
+        // Three episodes end, two of them successes: 2 of 3 counted, fewer
+        // than the window.
+        end_episodes(s, &[true, false, true], 6)?;
+    }
+    let ma = a.train(1)?;
+    let moff = off.train(1)?;
+    assert_eq!(on(&ma), Some(0.0), "the switch is reported while off");
+    assert_eq!(on(&moff), None, "no switch without the option");
+    assert!(
+        values(a.actor_parameters())? == values(off.actor_parameters())?,
+        "the search acted before the gate opened"
+    );
+    let saved = a.save_state()?;
+
+    // The fourth episode succeeds: 3 of 4 reach 0.75.
+    let go_on = |s: &mut Sac| -> Result<Vec<(String, u64)>> {
+        end_episodes(s, &[true], 7)?;
+        let m = s.train(1)?;
+        Ok(metric_bits(&m))
+    };
+    let want = go_on(&mut a)?;
+    go_on(&mut off)?;
+    assert!(
+        want.contains(&("residual_argmax_on".to_string(), 1.0f64.to_bits())),
+        "the gate did not open at 3 of 4: {want:?}"
+    );
+    assert!(
+        values(a.actor_parameters())? != values(off.actor_parameters())?,
+        "the search did not act once the gate opened"
+    );
+    // Failures afterwards leave it on.
+    end_episodes(&mut a, &[false; 8], 8)?;
+    assert_eq!(on(&a.train(1)?), Some(1.0), "the gate closed again");
+
+    // Resumed from before the fourth episode, it opens at the same one.
+    let mut b = Sac::new(gated.clone(), 12)?;
+    b.load_state(&saved)?;
+    assert_eq!(
+        go_on(&mut b)?,
+        want,
+        "the resumed learner switched differently"
+    );
+
+    for (bad, key) in [
+        (
+            SacConfig {
+                residual_argmax_coef: 0.0,
+                ..gated.clone()
+            },
+            "residual_argmax_coef",
+        ),
+        (
+            SacConfig {
+                residual_argmax_after_success: 1.5,
+                ..gated.clone()
+            },
+            "0 (the search from the start) to 1",
+        ),
+        (
+            SacConfig {
+                residual_argmax_success_episodes: 0,
+                ..gated.clone()
+            },
+            "at least 1",
+        ),
+    ] {
+        let e = bad.validate().unwrap_err();
+        assert!(e.contains(key), "{e}");
+    }
+    let back: SacConfig = toml::from_str(&toml::to_string(&gated)?)?;
+    assert_eq!(back, gated);
+    let plain = SacConfig {
+        residual_argmax_coef: 1.0,
+        ..cfg
+    };
+    let text = toml::to_string(&plain)?;
+    assert!(!text.contains("residual_argmax_after_success"), "{text}");
+    assert!(!text.contains("residual_argmax_success_episodes"), "{text}");
+    Ok(())
+}
+
+/// One transition per outcome that ends an episode: terminated for a
+/// success, truncated for a failure.
+fn end_episodes(sac: &mut Sac, outcomes: &[bool], seed: u64) -> Result<()> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    for &success in outcomes {
+        let mut o = random_observation(&mut rng, 6);
+        o.in_hand = vec![0.0; 6];
+        let action: Vec<f32> = (0..ACTION_DIM)
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
+        sac.observe(&Transition {
+            next_observation: o.clone(),
+            observation: o,
+            action,
+            reward: if success { 1.0 } else { -0.1 },
+            terminated: success,
+            truncated: !success,
+        })?;
+    }
+    Ok(())
+}
+
 /// `n` picks (the primitive always a pick) in observations whose
 /// instructed object is slot 4 (`random_observation`'s goal flags); the
 /// object picked is the action's highest score, and it is held when the
