@@ -346,7 +346,14 @@ pub struct SacConfig {
     /// at 32 000–36 000 steps, and seed 1 with it at 37 000
     /// (`docs/results/sh-research/README.md`). Started there, the search
     /// acts on a run whose primitive and object are learned, to move its
-    /// grasp. Not the paper's method. Left out of the manifest when 0.
+    /// grasp. Measured (0.9 over 100 episodes, the best SH config with
+    /// the search, 45 000 steps, pixel detector, the mode, means over
+    /// evaluation seeds 0–2, NO / AO): every seed kept the task; seeds 0,
+    /// 1, 3 scored 0.77 / 0.63, 0.64 / 0.59 and 0.67 / 0.71, together 0.69
+    /// ± 0.07 / 0.64 ± 0.06 against 0.66 ± 0.18 / 0.60 ± 0.08 without the
+    /// search: level, the gain following the steps left after the switch
+    /// (same document, "The search from the take-off on"). Not the paper's
+    /// method. Left out of the manifest when 0.
     #[serde(skip_serializing_if = "is_zero")]
     pub residual_argmax_after_success: f64,
     /// The episodes over which `residual_argmax_after_success` measures
