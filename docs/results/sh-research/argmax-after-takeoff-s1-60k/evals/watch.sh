@@ -15,8 +15,7 @@ seen=" $2 "
 while true; do
   for c in $(ls $R/checkpoints 2>/dev/null | grep -E '^(step-|final$)' ); do
     case "$seen" in *" $c "*) continue;; esac
-    n=${c#step-}; n=$((10#${n:-0}))
-    if [ "$c" != final ] && [ $n -lt ${MIN_STEP:-0} ]; then seen="$seen$c "; continue; fi
+    if [ "$c" != final ] && [ $((10#${c#step-})) -lt ${MIN_STEP:-0} ]; then seen="$seen$c "; continue; fi
     sleep 20   # let the writer finish
     A=agents/$R-$c
     mkdir -p agents
