@@ -351,9 +351,11 @@ pub struct SacConfig {
     /// evaluation seeds 0–2, NO / AO): every seed kept the task; seeds 0,
     /// 1, 3 scored 0.77 / 0.63, 0.64 / 0.59 and 0.67 / 0.71, together 0.69
     /// ± 0.07 / 0.64 ± 0.06 against 0.66 ± 0.18 / 0.60 ± 0.08 without the
-    /// search: level, the gain following the steps left after the switch
-    /// (same document, "The search from the take-off on"). Not the paper's
-    /// method. Left out of the manifest when 0.
+    /// search: level (same document, "The search from the take-off on").
+    /// Continued to 60 000 steps they score 0.82 ± 0.03 / 0.70 ± 0.04, but
+    /// seed 1 without the search reaches 0.81 / 0.60 the same way: most of
+    /// that gain is the longer run's. Not the paper's method. Left out of
+    /// the manifest when 0.
     #[serde(skip_serializing_if = "is_zero")]
     pub residual_argmax_after_success: f64,
     /// The episodes over which `residual_argmax_after_success` measures
