@@ -170,6 +170,26 @@ pub trait Algorithm: Send {
             self.info().name
         )))
     }
+
+    /// Restores a state written by [`Algorithm::save_state`] of a learner
+    /// that may have been configured with other settings, for a run that
+    /// branches from another's checkpoint: everything the state holds
+    /// (parameters, optimiser moments, buffer, counters, generators) is
+    /// kept, and this learner's own settings steer it from then on. An
+    /// algorithm refuses settings that would change what the state holds
+    /// or means (a network's shape, the buffer's capacity), naming them.
+    /// Returns the names of the settings that differ from the state's.
+    /// [`Algorithm::load_state`] is the same for an algorithm whose state
+    /// holds no settings; the default refuses (a WebAssembly component's
+    /// contract has no branch call).
+    fn branch_state(&mut self, state: &[u8]) -> Result<Vec<String>, PluginError> {
+        let _ = state;
+        Err(PluginError::Unsupported(format!(
+            "{} cannot branch from a saved state with other settings; continue the run with \
+             --resume, or train the branch from the start",
+            self.info().name
+        )))
+    }
 }
 
 /// The default `configure`: accepts empty settings and refuses anything else,

@@ -1,5 +1,5 @@
 //! `explorllm train CONFIG.toml [--out DIR] [--resume] [--quiet]
-//! [--keep-warmup] [--fork-from CHECKPOINT]`.
+//! [--keep-warmup] [--fork-from CHECKPOINT | --branch-from CHECKPOINT]`.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -35,6 +35,19 @@ pub struct TrainArgs {
     /// when --out already holds checkpoints (use --resume for those).
     #[arg(long, value_name = "CHECKPOINT")]
     pub fork_from: Option<PathBuf>,
+    /// Start from a checkpoint of another run with other learner settings,
+    /// e.g. `--branch-from runs/a/checkpoints/step-000000035002` with a
+    /// config that turns an auxiliary loss off: an ablation that shares the
+    /// run's first 35 000 steps instead of retraining them. The config must
+    /// equal that run's but for name, train.epsilon, train.total_steps
+    /// (above the checkpoint's step) and [algorithm.settings], where the
+    /// learner refuses any setting that would change what the checkpoint
+    /// holds (the built-in SAC names the ones it accepts). The logs up to
+    /// the checkpoint are copied and RUN/branch.json names the checkpoint
+    /// and the settings changed. Ignored when --out already holds
+    /// checkpoints (use --resume for those).
+    #[arg(long, value_name = "CHECKPOINT", conflicts_with = "fork_from")]
+    pub branch_from: Option<PathBuf>,
     /// With --keep-warmup: stop once checkpoints/warmup is written (the
     /// first episode boundary past the warm-up), e.g. for a folder that only
     /// gives its warm-up to other runs. Exits at once when it is there.
@@ -61,7 +74,7 @@ pub struct TrainArgs {
     /// and done.json move to RUN/extended/, and training resumes from there; a
     /// repeated call resumes. Not bit-identical to a run trained to N from
     /// the start: the shorter run cut its last episode at its budget.
-    #[arg(long, value_name = "N", conflicts_with_all = ["fork_from", "stop_after_warmup"])]
+    #[arg(long, value_name = "N", conflicts_with_all = ["fork_from", "branch_from", "stop_after_warmup"])]
     pub extend_to: Option<u64>,
     /// Swap one plugin of the config without editing it: `SECTION=SPEC`,
     /// e.g. `--plugin sim=wasm:plugins/target/wasm32-wasip2/release/sim_kinematic.wasm`
@@ -190,6 +203,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
             stop_at: None,
             keep_warmup: args.keep_warmup,
             fork_from: args.fork_from,
+            branch_from: args.branch_from,
             stop_after_warmup: args.stop_after_warmup,
             keep_checkpoints: Some(args.keep_checkpoints),
             checkpoint_every: args.checkpoint_every,

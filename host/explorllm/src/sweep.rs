@@ -234,6 +234,7 @@ pub fn run_one(
             stop_at: None,
             keep_warmup,
             fork_from,
+            branch_from: None,
             stop_after_warmup: false,
             keep_checkpoints: plan.keep_checkpoints,
             checkpoint_every: None,

@@ -20,6 +20,13 @@
 //! learner saves its own state; so `--resume` after a kill continues the
 //! very same run from the checkpoint, and the logs are cut back to it so no
 //! completed step is lost or counted twice.
+//!
+//! A new run can also start from another run's checkpoint: from its
+//! warm-up with another ε (`fork_from`, the same run as one trained from
+//! step 0), or from any checkpoint with other learner settings
+//! (`branch_from`, an ablation that shares the source's steps up to there;
+//! the learner says which settings may change). Both copy the source's logs
+//! up to the checkpoint.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -151,6 +158,22 @@ pub struct TrainOptions {
     /// folder. Ignored when the run already has checkpoints of its own
     /// (they are resumed).
     pub fork_from: Option<PathBuf>,
+    /// Start a new run from this checkpoint of another run, with other
+    /// learner settings: the config may differ from the checkpoint's in
+    /// `name`, `train.epsilon`, `train.total_steps` (above the checkpoint's
+    /// step) and `[algorithm.settings]`, where the learner decides which of
+    /// its settings may change ([`explorllm_api::Algorithm::branch_state`];
+    /// the built-in SAC: `explorllm_rl::checkpoint::BRANCH_SETTINGS`).
+    /// Everything else must be the checkpoint's. The run continues from the
+    /// checkpoint's state (networks, optimiser, buffer, generators, counters)
+    /// under the new settings: an ablation that shares its prefix with the
+    /// run it branches from instead of retraining it. The logs up to the
+    /// checkpoint are copied from the checkpoint's run folder, and
+    /// [`BRANCH_FILE`] names the checkpoint and the settings changed.
+    /// With unchanged settings the branch is the source run step for step.
+    /// Ignored when the run already has checkpoints of its own (they are
+    /// resumed); excludes `fork_from`.
+    pub branch_from: Option<PathBuf>,
     /// With `keep_warmup`: end the call once `checkpoints/warmup` is
     /// written (at the first episode boundary past W), or at once when it
     /// already is, reporting the run as interrupted. For a folder whose only
@@ -404,9 +427,17 @@ pub fn train(
         }
     }
     let mut learner = build_learner(config, registry)?;
-    let fork = match (&previous, &opts.fork_from) {
-        (None, Some(from)) => Some(load_fork(config, from, out)?),
-        _ => None,
+    let (fork, branch) = match (&previous, &opts.fork_from, &opts.branch_from) {
+        (_, Some(_), Some(_)) => {
+            return Err(Error::Usage(
+                "--fork-from and --branch-from exclude each other: fork from a warm-up to change ε \
+                 alone, branch from any checkpoint to change learner settings"
+                    .into(),
+            ));
+        }
+        (None, Some(from), None) => (Some(load_fork(config, from, out)?), false),
+        (None, None, Some(from)) => (Some(load_branch(config, from)?), true),
+        _ => (None, false),
     };
     let every = opts
         .checkpoint_every
@@ -448,6 +479,24 @@ pub fn train(
                 c.loop_state.step
             ));
             c.loop_state
+        }
+        _ if fork.is_some() && branch => {
+            let c = fork.as_ref().expect("matched above");
+            let changed = learner.branch_state(&c.learner).map_err(|e| {
+                Error::plugin(format!("learner.branch_state from {}", c.dir.display()), e)
+            })?;
+            write_branch_note(c, &changed, out)?;
+            obs.message(&format!(
+                "branching from {} at step {} (learner settings changed: {})",
+                c.dir.display(),
+                c.loop_state.step,
+                if changed.is_empty() {
+                    "none named".to_string()
+                } else {
+                    changed.join(", ")
+                }
+            ));
+            c.loop_state.clone()
         }
         _ if fork.is_some() => {
             let c = fork.as_ref().expect("matched above");
@@ -497,11 +546,13 @@ pub fn train(
         Some(c) => Some(copy_fork_logs(c, out)?),
         None => {
             if previous.is_none() {
-                // A fresh start: a note from an earlier, abandoned fork is stale.
-                let note = out.join(FORK_FILE);
-                if note.exists() {
-                    std::fs::remove_file(&note)
-                        .map_err(|e| Error::io("cannot remove", &note, e))?;
+                // A fresh start: a note from an earlier, abandoned fork or
+                // branch is stale.
+                for note in [out.join(FORK_FILE), out.join(BRANCH_FILE)] {
+                    if note.exists() {
+                        std::fs::remove_file(&note)
+                            .map_err(|e| Error::io("cannot remove", &note, e))?;
+                    }
                 }
             }
             keep
@@ -1141,6 +1192,87 @@ fn load_fork(
         &serde_json::to_vec_pretty(&note).expect("a note serialises"),
     )?;
     Ok(c)
+}
+
+/// File in a branched run's folder naming the checkpoint it started from
+/// and the learner settings it changed ([`TrainOptions::branch_from`]).
+pub const BRANCH_FILE: &str = "branch.json";
+
+/// Loads `from` for [`TrainOptions::branch_from`] and checks the parts of
+/// the config the host owns: the same but for `name`, `train.epsilon`,
+/// `train.total_steps` and `[algorithm.settings]` (the learner checks those
+/// when it takes the state).
+fn load_branch(config: &ExperimentConfig, from: &Path) -> Result<checkpoint::Loaded<LoopState>> {
+    let refuse = |message: String| Error::Checkpoint {
+        path: from.to_path_buf(),
+        message,
+    };
+    if !from.join(checkpoint::LOOP_FILE).exists() {
+        return Err(refuse(format!(
+            "is not a checkpoint folder (no {}); pass a run's checkpoints/step-N, checkpoints/latest \
+             or checkpoints/final",
+            checkpoint::LOOP_FILE
+        )));
+    }
+    if crate::export::is_export(from) {
+        return Err(refuse(format!(
+            "is an exported checkpoint ({}): it has no replay buffer or optimiser moments, so a run \
+             cannot continue from it; pass the run's own checkpoints/step-N",
+            crate::export::EXPORT_FILE
+        )));
+    }
+    let c: checkpoint::Loaded<LoopState> = checkpoint::load(from)?;
+    if c.loop_state.version != LOOP_STATE_VERSION {
+        return Err(refuse(format!(
+            "has loop-state version {}, this build reads {LOOP_STATE_VERSION}",
+            c.loop_state.version
+        )));
+    }
+    let mut theirs = ExperimentConfig::parse(&c.config_toml, &from.join(checkpoint::CONFIG_FILE))
+        .map_err(|e| refuse(format!("holds a config this build cannot read: {e}")))?;
+    theirs.name = config.name.clone();
+    theirs.train.epsilon = config.train.epsilon;
+    theirs.train.total_steps = config.train.total_steps;
+    theirs.algorithm.settings = config.algorithm.settings.clone();
+    let (a, b) = (theirs.to_toml(), config.to_toml());
+    if a != b {
+        let diff = a
+            .lines()
+            .zip(b.lines())
+            .find(|(x, y)| x != y)
+            .map(|(x, y)| format!("`{x}` there, `{y}` here"))
+            .unwrap_or_else(|| "the configs differ in length".into());
+        return Err(refuse(format!(
+            "was written with a config that differs in more than name, train.epsilon, \
+             train.total_steps and [algorithm.settings] ({diff}); a branch keeps the task, the \
+             plugins and the schedule of the run it starts from"
+        )));
+    }
+    if c.loop_state.step >= config.train.total_steps {
+        return Err(refuse(format!(
+            "was taken at step {}, at or beyond this run's total_steps {}",
+            c.loop_state.step, config.train.total_steps
+        )));
+    }
+    Ok(c)
+}
+
+/// Writes [`BRANCH_FILE`] for a branch from `c` that changed the learner
+/// settings `changed`.
+fn write_branch_note(
+    c: &checkpoint::Loaded<LoopState>,
+    changed: &[String],
+    out: &Path,
+) -> Result<()> {
+    let note = serde_json::json!({
+        "from": std::path::absolute(&c.dir).unwrap_or_else(|_| c.dir.clone()),
+        "step": c.loop_state.step,
+        "changed_learner_settings": changed,
+    });
+    checkpoint::write_atomic(
+        &out.join(BRANCH_FILE),
+        &serde_json::to_vec_pretty(&note).expect("a note serialises"),
+    )
 }
 
 /// Copies the logs of the run that wrote the fork's checkpoint (its

@@ -463,6 +463,109 @@ fn a_run_started_from_another_eps_warmup_is_the_same_run() -> anyhow::Result<()>
     Ok(())
 }
 
+/// `branch_from`: a run that starts from another run's checkpoint with other
+/// learner settings. With the same settings it is the source run (logs
+/// included); with others it shares the source's rows up to the checkpoint
+/// and then departs, runs to its own budget, says what it changed in
+/// branch.json, and resumes after a kill under its own config; a config
+/// that differs in more than name, ε, the budget and the learner settings
+/// is refused, as is a checkpoint at or past the budget and both starts at
+/// once.
+#[test]
+fn a_branch_continues_another_runs_checkpoint_under_new_learner_settings() -> anyhow::Result<()> {
+    let reg = Registry::with_builtins();
+    let t = tempfile::tempdir()?;
+    let source = t.path().join("source");
+    let all = TrainOptions {
+        keep_checkpoints: Some(0),
+        ..TrainOptions::default()
+    };
+    train(&config(0.2, 1000, 3), &reg, &source, &all, &mut Quiet)?;
+    // The first periodic checkpoint: at the first episode boundary past 400.
+    let mut steps: Vec<PathBuf> = std::fs::read_dir(source.join("checkpoints"))?
+        .map(|e| e.unwrap().path())
+        .filter(|p| {
+            p.file_name()
+                .unwrap()
+                .to_string_lossy()
+                .starts_with("step-")
+        })
+        .collect();
+    steps.sort();
+    let from = steps[0].clone();
+    let at: u64 = from.file_name().unwrap().to_string_lossy()[5..].parse()?;
+    assert!((400..420).contains(&at), "first checkpoint at {at}");
+    let opts = |from: &Path| TrainOptions {
+        branch_from: Some(from.to_path_buf()),
+        ..TrainOptions::default()
+    };
+
+    let mut renamed = config(0.2, 1000, 3);
+    renamed.name = "toy-branch".into();
+    let same = t.path().join("same");
+    train(&renamed, &reg, &same, &opts(&from), &mut Quiet)?;
+    assert_same_run(&source, &same);
+    let note: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(same.join("branch.json"))?)?;
+    assert_eq!(note["step"], at);
+
+    let other_text = config_text(0.2, 1200, 3).replace("explore = 0.1", "explore = 0.6");
+    let other = ExperimentConfig::parse(&other_text, Path::new("<test>"))?;
+    let branched = t.path().join("branched");
+    let b = train(&other, &reg, &branched, &opts(&from), &mut Quiet)?;
+    assert_eq!(b.steps, 1200);
+    let rows = |p: &Path| -> Vec<String> {
+        std::fs::read_to_string(p.join("episodes.csv"))
+            .unwrap()
+            .lines()
+            .map(str::to_string)
+            .collect()
+    };
+    let (src, br) = (rows(&source), rows(&branched));
+    let step = |r: &String| r.split(',').next().unwrap().parse::<u64>().unwrap_or(0);
+    let shared = src.iter().take_while(|r| step(r) <= at).count();
+    assert!(shared > 10, "{shared} rows up to step {at}");
+    assert_eq!(src[..shared], br[..shared], "the rows up to the checkpoint");
+    assert_ne!(
+        src[shared..],
+        br[shared..src.len().min(br.len())],
+        "the new settings changed nothing"
+    );
+    assert!(step(br.last().unwrap()) > 1000, "ran to its own budget");
+
+    // Killed after the branch and resumed: its own config, the same run.
+    let killed = t.path().join("killed");
+    let stop = TrainOptions {
+        stop_at: Some(900),
+        ..opts(&from)
+    };
+    assert!(train(&other, &reg, &killed, &stop, &mut Quiet)?.interrupted);
+    let resume = TrainOptions {
+        resume: true,
+        ..opts(&from)
+    };
+    train(&other, &reg, &killed, &resume, &mut Quiet)?;
+    assert_same_run(&branched, &killed);
+
+    let e = refusal(&config(0.2, 1000, 4), &t.path().join("seed"), opts(&from));
+    assert!(e.contains("differs in more than name"), "{e}");
+    let last = source.join("checkpoints/final");
+    let e = refusal(&config(0.2, 1000, 3), &t.path().join("late"), opts(&last));
+    assert!(e.contains("at or beyond this run's total_steps"), "{e}");
+    let e = refusal(
+        &config(0.2, 1000, 3),
+        &t.path().join("both"),
+        TrainOptions {
+            fork_from: Some(from.clone()),
+            ..opts(&from)
+        },
+    );
+    assert!(e.contains("exclude each other"), "{e}");
+    let e = refusal(&config(0.2, 1000, 3), &t.path().join("none"), opts(&source));
+    assert!(e.contains("is not a checkpoint folder"), "{e}");
+    Ok(())
+}
+
 #[test]
 fn configs_are_refused_with_the_field_named() {
     let good = config(0.2, 400, 0).to_toml();

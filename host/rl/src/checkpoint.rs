@@ -447,29 +447,10 @@ fn verified<'a>(
         )));
     }
     if manifest.config != sac.cfg {
-        let have = serde_json::to_value(&sac.cfg).unwrap_or_default();
-        let got = serde_json::to_value(&manifest.config).unwrap_or_default();
-        // Every key set on either side: options left out of a manifest when
-        // off (`miss_memory`, `crop_keypoints`, …) are named too.
-        let diff: Vec<String> = match (have, got) {
-            (serde_json::Value::Object(h), serde_json::Value::Object(g)) => {
-                let keys: std::collections::BTreeSet<&String> = h.keys().chain(g.keys()).collect();
-                let shown = |v: Option<&serde_json::Value>| {
-                    v.map_or_else(|| "unset (its default)".to_string(), |v| v.to_string())
-                };
-                keys.into_iter()
-                    .filter(|k| h.get(*k) != g.get(*k))
-                    .map(|k| {
-                        format!(
-                            "{k}: learner {}, checkpoint {}",
-                            shown(h.get(k)),
-                            shown(g.get(k))
-                        )
-                    })
-                    .collect()
-            }
-            _ => vec![],
-        };
+        let diff: Vec<String> = config_diff(&sac.cfg, &manifest.config)
+            .into_iter()
+            .map(|(k, have, got)| format!("{k}: learner {have}, checkpoint {got}"))
+            .collect();
         return Err(RlError::Checkpoint(format!(
             "checkpoint was written with another configuration ({}); build the learner from the checkpoint's config",
             diff.join("; ")
@@ -484,6 +465,132 @@ fn verified<'a>(
     }
     SafeTensors::deserialize(tensors)
         .map_err(|e| RlError::Checkpoint(format!("array file is not valid safetensors: {e}")))
+}
+
+/// The settings in which `have` and `got` differ, each with its value in
+/// both (as JSON; "unset (its default)" for an option a manifest leaves out
+/// at its default). Every key set on either side is compared, so options
+/// left out of a manifest when off (`miss_memory`, `crop_keypoints`, …) are
+/// named too.
+fn config_diff(have: &SacConfig, got: &SacConfig) -> Vec<(String, String, String)> {
+    let have = serde_json::to_value(have).unwrap_or_default();
+    let got = serde_json::to_value(got).unwrap_or_default();
+    let (serde_json::Value::Object(h), serde_json::Value::Object(g)) = (have, got) else {
+        return Vec::new();
+    };
+    let keys: std::collections::BTreeSet<&String> = h.keys().chain(g.keys()).collect();
+    let shown = |v: Option<&serde_json::Value>| {
+        v.map_or_else(|| "unset (its default)".to_string(), |v| v.to_string())
+    };
+    keys.into_iter()
+        .filter(|k| h.get(*k) != g.get(*k))
+        .map(|k| (k.clone(), shown(h.get(k)), shown(g.get(k))))
+        .collect()
+}
+
+/// The [`SacConfig`] settings a branch ([`branch_bytes`]) may change: they
+/// steer the updates (step sizes, discount, target tracking, batch and
+/// update schedule, the entropy targets, augmentation, the weights and
+/// labels of the auxiliary losses, the residual search) and leave what the
+/// state holds, and what its numbers mean, as they are. Every other setting
+/// shapes the networks, the buffer or the observation (`policy`,
+/// `net_arch`, `buffer_size`, `miss_memory`, `crop_keypoints`, …) or only
+/// initialises what the state already holds (`ent_coef_init`,
+/// `residual_ent_coef_init`), and a branch that changes it is refused.
+pub const BRANCH_SETTINGS: &[&str] = &[
+    "learning_rate",
+    "actor_learning_rate",
+    "learning_starts",
+    "batch_size",
+    "tau",
+    "gamma",
+    "train_freq",
+    "gradient_steps",
+    "target_entropy",
+    "residual_target_entropy",
+    "target_update_interval",
+    "rotation_augment",
+    "pick_hold_coef",
+    "pick_hold_label",
+    "grasp_critic_coef",
+    "grasp_critic_residual",
+    "residual_argmax_coef",
+    "residual_argmax_grid",
+    "residual_argmax_rows",
+    "residual_argmax_proximal",
+    "residual_argmax_output_only",
+    "residual_argmax_after_success",
+    "residual_argmax_success_episodes",
+    "adam_beta1",
+    "adam_beta2",
+    "adam_eps",
+];
+
+/// Restores a state written by [`to_bytes`] into `sac`, whose configuration
+/// may differ from the state's in the [`BRANCH_SETTINGS`]: a run that
+/// branches from another run's checkpoint with other learner settings (a
+/// control without an auxiliary loss from the same pre-switch state, a
+/// lower learning rate from a given step). Everything the state holds is
+/// restored as [`load_bytes`] restores it, and `sac`'s configuration stays:
+/// the next [`to_bytes`] records it, so the branch resumes under its own.
+/// `residual_argmax_after_success`'s count carries over when both sides set
+/// it (at most the last `residual_argmax_success_episodes` outcomes); when
+/// only the branch sets it, the count starts at the branch; when the
+/// branch does not, the saved count is dropped. A hold head or a grasp
+/// critic cannot be added or removed (`pick_hold_coef`, `grasp_critic_coef`
+/// from or to 0): that changes the arrays. Returns the names of the
+/// settings that differ. On error `sac` is unchanged.
+pub fn branch_bytes(sac: &mut Sac, bytes: &[u8]) -> Result<Vec<String>, RlError> {
+    let mut manifest = manifest_of(bytes)?;
+    let diff = config_diff(&sac.cfg, &manifest.config);
+    let refused: Vec<String> = diff
+        .iter()
+        .filter(|(k, _, _)| !BRANCH_SETTINGS.contains(&k.as_str()))
+        .map(|(k, have, got)| format!("{k}: branch {have}, checkpoint {got}"))
+        .collect();
+    if !refused.is_empty() {
+        return Err(RlError::Checkpoint(format!(
+            "cannot branch with other settings that shape the networks, the buffer or the \
+             observation, or that only initialise what the state holds ({}); a branch may change \
+             only {}",
+            refused.join("; "),
+            BRANCH_SETTINGS.join(", ")
+        )));
+    }
+    for (key, have, got) in [
+        (
+            "pick_hold_coef",
+            sac.cfg.pick_hold_coef,
+            manifest.config.pick_hold_coef,
+        ),
+        (
+            "grasp_critic_coef",
+            sac.cfg.grasp_critic_coef,
+            manifest.config.grasp_critic_coef,
+        ),
+    ] {
+        if (have > 0.0) != (got > 0.0) {
+            return Err(RlError::Checkpoint(format!(
+                "cannot branch with {key} = {have} from a checkpoint with {key} = {got}: turning \
+                 that part on or off adds or removes arrays; a branch may change its weight \
+                 between values above 0"
+            )));
+        }
+    }
+    let gate = manifest.argmax_gate.take();
+    if sac.cfg.residual_argmax_after_success > 0.0
+        && let Some(mut g) = gate
+    {
+        let window = sac.cfg.residual_argmax_success_episodes.max(1);
+        if g.outcomes.len() > window {
+            g.outcomes = g.outcomes[g.outcomes.len() - window..].to_string();
+        }
+        manifest.argmax_gate = Some(g);
+    }
+    manifest.config = sac.cfg.clone();
+    let len = u64::from_le_bytes(bytes[8..16].try_into().expect("8 bytes")) as usize;
+    apply(sac, &manifest, &bytes[16 + len..])?;
+    Ok(diff.into_iter().map(|(k, _, _)| k).collect())
 }
 
 fn apply(sac: &mut Sac, manifest: &Manifest, tensors: &[u8]) -> Result<(), RlError> {

@@ -1490,4 +1490,10 @@ impl Algorithm for Sac {
     fn load_state(&mut self, state: &[u8]) -> Result<(), PluginError> {
         Ok(crate::checkpoint::load_bytes(self, state)?)
     }
+
+    /// See [`crate::checkpoint::branch_bytes`] for the settings a branch
+    /// may change.
+    fn branch_state(&mut self, state: &[u8]) -> Result<Vec<String>, PluginError> {
+        Ok(crate::checkpoint::branch_bytes(self, state)?)
+    }
 }

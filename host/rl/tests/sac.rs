@@ -1802,3 +1802,171 @@ fn a_checkpoint_from_before_the_miss_memory_loads_and_writes_back_unchanged() ->
     assert!(e.contains("miss_memory = true"), "{e}");
     Ok(())
 }
+
+/// A branch (`branch_state`) keeps everything the state holds and takes the
+/// learner's own settings: with the same settings it is the source run
+/// update for update; with other settings that steer the updates it acts as
+/// the source did until it updates, then departs, and its next state
+/// records its settings (it resumes under them; a learner with the old ones
+/// refuses it); settings that shape the state are refused by name and leave
+/// the learner as it was; the success gate's count carries over, cut to the
+/// branch's window.
+#[test]
+fn a_branch_keeps_the_state_and_takes_the_new_settings() -> Result<()> {
+    let cfg = attention_cfg();
+    let mut a = Sac::new(cfg.clone(), 11)?;
+    fill_attention(&mut a, 20, 1)?;
+    a.train(2)?;
+    let state = a.save_state()?;
+    let mut rng = ChaCha8Rng::seed_from_u64(99);
+    let probe = random_observation(&mut rng, 6);
+    let go_on = |s: &mut Sac| -> Result<RunTail> {
+        fill_attention(s, 6, 2)?;
+        let m = s.train(2)?;
+        Ok((metric_bits(&m), s.act(&probe, true)?, s.act(&probe, false)?))
+    };
+    let mut source = Sac::new(cfg.clone(), 12)?;
+    source.load_state(&state)?;
+    let before = source.act(&probe, true)?;
+    let want = go_on(&mut a)?;
+
+    let mut same = Sac::new(cfg.clone(), 12)?;
+    assert!(same.branch_state(&state)?.is_empty());
+    assert_eq!(go_on(&mut same)?, want, "a branch with the same settings");
+
+    let other = SacConfig {
+        gamma: 0.5,
+        learning_rate: 1e-3,
+        residual_argmax_coef: 1.0,
+        residual_argmax_grid: 5,
+        ..cfg.clone()
+    };
+    let mut b = Sac::new(other.clone(), 12)?;
+    assert_eq!(
+        b.branch_state(&state)?,
+        [
+            "gamma",
+            "learning_rate",
+            "residual_argmax_coef",
+            "residual_argmax_grid"
+        ]
+    );
+    assert_eq!(b.config(), &other);
+    assert_eq!(
+        b.act(&probe, true)?,
+        before,
+        "the branch starts where the source stood"
+    );
+    let got = go_on(&mut b)?;
+    assert_ne!(got.1, want.1, "the new settings changed nothing");
+    let branched = b.save_state()?;
+    Sac::new(other.clone(), 1)?.load_state(&branched)?;
+    let e = Sac::new(cfg.clone(), 1)?
+        .load_state(&branched)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("gamma"), "{e}");
+
+    for (bad, key) in [
+        (
+            SacConfig {
+                buffer_size: 128,
+                ..cfg.clone()
+            },
+            "buffer_size",
+        ),
+        (
+            SacConfig {
+                net_arch: vec![64, 64],
+                ..cfg.clone()
+            },
+            "net_arch",
+        ),
+        (
+            SacConfig {
+                miss_memory: true,
+                ..cfg.clone()
+            },
+            "miss_memory",
+        ),
+        (
+            SacConfig {
+                ent_coef_init: 0.5,
+                ..cfg.clone()
+            },
+            "ent_coef_init",
+        ),
+        (
+            SacConfig {
+                pick_hold_coef: 0.1,
+                ..cfg.clone()
+            },
+            "adds or removes arrays",
+        ),
+    ] {
+        let mut l = Sac::new(bad.clone(), 12)?;
+        let fresh = Sac::new(bad, 12)?.act(&probe, true);
+        let e = l.branch_state(&state).unwrap_err().to_string();
+        assert!(e.contains(key), "{key}: {e}");
+        if let Ok(fresh) = fresh {
+            assert_eq!(
+                l.act(&probe, true)?,
+                fresh,
+                "a refused branch changed the learner"
+            );
+        }
+    }
+
+    // The success gate (threshold 1): the 18 transitions end three
+    // successful episodes, then one fails and two succeed, so the source's
+    // window of 4 holds a failure; the branch's window of 2 keeps the last
+    // two successes, and one more success opens it there and not in the
+    // source.
+    let gated = |window| SacConfig {
+        residual_argmax_coef: 1.0,
+        residual_argmax_grid: 5,
+        residual_argmax_after_success: 1.0,
+        residual_argmax_success_episodes: window,
+        ..cfg.clone()
+    };
+    let on = |m: &[explorllm_api::Metric]| metric(m, "residual_argmax_on");
+    let mut g = Sac::new(gated(4), 11)?;
+    fill_attention(&mut g, 18, 1)?;
+    end_episodes(&mut g, &[false, true, true], 6)?;
+    let gstate = g.save_state()?;
+    let mut narrow = Sac::new(gated(2), 12)?;
+    assert_eq!(
+        narrow.branch_state(&gstate)?,
+        ["residual_argmax_success_episodes"]
+    );
+    for s in [&mut g, &mut narrow] {
+        end_episodes(s, &[true], 7)?;
+    }
+    assert_eq!(
+        on(&g.train(1)?),
+        Some(0.0),
+        "the source's gate opened at 3 of 4"
+    );
+    assert_eq!(
+        on(&narrow.train(1)?),
+        Some(1.0),
+        "the count did not carry over"
+    );
+    // Without the gate in the branch the search runs from the branch on,
+    // and the saved count is dropped.
+    let mut ungated = Sac::new(
+        SacConfig {
+            residual_argmax_after_success: 0.0,
+            residual_argmax_success_episodes: 100,
+            ..gated(4)
+        },
+        12,
+    )?;
+    ungated.branch_state(&gstate)?;
+    let saved = ungated.save_state()?;
+    assert!(
+        !saved.windows(13).any(|w| w == b"\"argmax_gate\""),
+        "the dropped count is still saved"
+    );
+    Ok(())
+}

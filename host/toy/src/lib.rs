@@ -1158,6 +1158,14 @@ impl Algorithm for TabularLearner {
         self.updates = st.updates;
         Ok(())
     }
+
+    /// The state holds no settings (they steer updates and exploration,
+    /// not the table's layout), so a branch is a load; which settings
+    /// differ from the source run's is not known here.
+    fn branch_state(&mut self, state: &[u8]) -> Result<Vec<String>, PluginError> {
+        self.load_state(state)?;
+        Ok(Vec::new())
+    }
 }
 
 /// Half-width of the residual range, re-exported for tests of the toy plugins.
