@@ -1265,7 +1265,9 @@ fn write_branch_note(
     out: &Path,
 ) -> Result<()> {
     let note = serde_json::json!({
-        "from": std::path::absolute(&c.dir).unwrap_or_else(|_| c.dir.clone()),
+        "from": std::fs::canonicalize(&c.dir)
+            .or_else(|_| std::path::absolute(&c.dir))
+            .unwrap_or_else(|_| c.dir.clone()),
         "step": c.loop_state.step,
         "changed_learner_settings": changed,
     });

@@ -353,9 +353,10 @@ pub struct SacConfig {
     /// ± 0.07 / 0.64 ± 0.06 against 0.66 ± 0.18 / 0.60 ± 0.08 without the
     /// search: level (same document, "The search from the take-off on").
     /// Continued to 60 000 steps they score 0.82 ± 0.03 / 0.70 ± 0.04, but
-    /// seed 1 without the search reaches 0.81 / 0.60 the same way: most of
-    /// that gain is the longer run's. Not the paper's method. Left out of
-    /// the manifest when 0.
+    /// seeds 0 and 1 without the search reach 0.79 / 0.68 and 0.81 / 0.60
+    /// the same way (with it 0.85 / 0.70 and 0.79 / 0.66): most of that
+    /// gain is the longer run's. Not the paper's method. Left out of the
+    /// manifest when 0.
     #[serde(skip_serializing_if = "is_zero")]
     pub residual_argmax_after_success: f64,
     /// The episodes over which `residual_argmax_after_success` measures
