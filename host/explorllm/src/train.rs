@@ -1118,6 +1118,68 @@ pub fn in_warmup_window(config: &ExperimentConfig, step: u64) -> bool {
 /// File in a forked run's folder naming the checkpoint it started from.
 pub const FORK_FILE: &str = "fork.json";
 
+/// Opens `from`, the checkpoint of another run that a new run is to start
+/// from ([`TrainOptions::fork_from`], [`TrainOptions::branch_from`]): a
+/// checkpoint folder of this build's loop-state version with its replay
+/// buffer (not an export), and the config it was written with. `instead`
+/// says what to pass in a refusal.
+fn open_start(
+    from: &Path,
+    instead: &str,
+) -> Result<(checkpoint::Loaded<LoopState>, ExperimentConfig)> {
+    let refuse = |message: String| Error::Checkpoint {
+        path: from.to_path_buf(),
+        message,
+    };
+    if !from.join(checkpoint::LOOP_FILE).exists() {
+        return Err(refuse(format!(
+            "is not a checkpoint folder (no {}); pass {instead}",
+            checkpoint::LOOP_FILE
+        )));
+    }
+    if crate::export::is_export(from) {
+        return Err(refuse(format!(
+            "is an exported checkpoint ({}): it has no replay buffer or optimiser moments, so a run \
+             cannot start from it; pass {instead}",
+            crate::export::EXPORT_FILE
+        )));
+    }
+    let c: checkpoint::Loaded<LoopState> = checkpoint::load(from)?;
+    if c.loop_state.version != LOOP_STATE_VERSION {
+        return Err(refuse(format!(
+            "has loop-state version {}, this build reads {LOOP_STATE_VERSION}",
+            c.loop_state.version
+        )));
+    }
+    let theirs = ExperimentConfig::parse(&c.config_toml, &from.join(checkpoint::CONFIG_FILE))
+        .map_err(|e| refuse(format!("holds a config this build cannot read: {e}")))?;
+    Ok((c, theirs))
+}
+
+/// The first line in which two resolved configs differ, for a refusal.
+fn first_difference(theirs: &str, ours: &str) -> String {
+    theirs
+        .lines()
+        .zip(ours.lines())
+        .find(|(x, y)| x != y)
+        .map(|(x, y)| format!("`{x}` there, `{y}` here"))
+        .unwrap_or_else(|| "the configs differ in length".into())
+}
+
+/// Refuses a start checkpoint taken at or beyond `config`'s budget.
+fn check_budget(config: &ExperimentConfig, from: &Path, step: u64) -> Result<()> {
+    if step >= config.train.total_steps {
+        return Err(Error::Checkpoint {
+            path: from.to_path_buf(),
+            message: format!(
+                "was taken at step {step}, at or beyond this run's total_steps {}",
+                config.train.total_steps
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// Loads `from` for [`TrainOptions::fork_from`] and checks that forking is
 /// exact: same config but for ε and name, taken within the warm-up.
 fn load_fork(
@@ -1129,42 +1191,20 @@ fn load_fork(
         path: from.to_path_buf(),
         message,
     };
-    if !from.join(checkpoint::LOOP_FILE).exists() {
-        return Err(refuse(format!(
-            "is not a checkpoint folder (no {}); pass a run's checkpoints/{} (written with --keep-warmup)",
-            checkpoint::LOOP_FILE,
+    let (c, mut theirs) = open_start(
+        from,
+        &format!(
+            "a run's checkpoints/{} (written with --keep-warmup)",
             checkpoint::WARMUP
-        )));
-    }
-    if crate::export::is_export(from) {
-        return Err(refuse(format!(
-            "is an exported checkpoint ({}): it has no replay buffer or optimiser moments, so a run \
-             cannot start from it; pass a run's checkpoints/{} (written with --keep-warmup)",
-            crate::export::EXPORT_FILE,
-            checkpoint::WARMUP
-        )));
-    }
-    let c: checkpoint::Loaded<LoopState> = checkpoint::load(from)?;
-    if c.loop_state.version != LOOP_STATE_VERSION {
-        return Err(refuse(format!(
-            "has loop-state version {}, this build reads {LOOP_STATE_VERSION}",
-            c.loop_state.version
-        )));
-    }
-    let mut theirs = ExperimentConfig::parse(&c.config_toml, &from.join(checkpoint::CONFIG_FILE))
-        .map_err(|e| refuse(format!("holds a config this build cannot read: {e}")))?;
+        ),
+    )?;
     theirs.name = config.name.clone();
     theirs.train.epsilon = config.train.epsilon;
     let (a, b) = (theirs.to_toml(), config.to_toml());
     if a != b {
-        let diff = a
-            .lines()
-            .zip(b.lines())
-            .find(|(x, y)| x != y)
-            .map(|(x, y)| format!("`{x}` there, `{y}` here"))
-            .unwrap_or_else(|| "the configs differ in length".into());
         return Err(refuse(format!(
-            "was written with a config that differs in more than train.epsilon and name ({diff}); a run can only start from the warm-up of its own config"
+            "was written with a config that differs in more than train.epsilon and name ({}); a run can only start from the warm-up of its own config",
+            first_difference(&a, &b)
         )));
     }
     let w = config.train.warmup_steps;
@@ -1175,12 +1215,7 @@ fn load_fork(
             checkpoint::WARMUP
         )));
     }
-    if c.loop_state.step >= config.train.total_steps {
-        return Err(refuse(format!(
-            "was taken at step {}, at or beyond this run's total_steps {}",
-            c.loop_state.step, config.train.total_steps
-        )));
-    }
+    check_budget(config, from, c.loop_state.step)?;
     let note = serde_json::json!({
         "from": std::path::absolute(from).unwrap_or_else(|_| from.to_path_buf()),
         "step": c.loop_state.step,
@@ -1203,57 +1238,27 @@ pub const BRANCH_FILE: &str = "branch.json";
 /// `train.total_steps` and `[algorithm.settings]` (the learner checks those
 /// when it takes the state).
 fn load_branch(config: &ExperimentConfig, from: &Path) -> Result<checkpoint::Loaded<LoopState>> {
-    let refuse = |message: String| Error::Checkpoint {
-        path: from.to_path_buf(),
-        message,
-    };
-    if !from.join(checkpoint::LOOP_FILE).exists() {
-        return Err(refuse(format!(
-            "is not a checkpoint folder (no {}); pass a run's checkpoints/step-N, checkpoints/latest \
-             or checkpoints/final",
-            checkpoint::LOOP_FILE
-        )));
-    }
-    if crate::export::is_export(from) {
-        return Err(refuse(format!(
-            "is an exported checkpoint ({}): it has no replay buffer or optimiser moments, so a run \
-             cannot continue from it; pass the run's own checkpoints/step-N",
-            crate::export::EXPORT_FILE
-        )));
-    }
-    let c: checkpoint::Loaded<LoopState> = checkpoint::load(from)?;
-    if c.loop_state.version != LOOP_STATE_VERSION {
-        return Err(refuse(format!(
-            "has loop-state version {}, this build reads {LOOP_STATE_VERSION}",
-            c.loop_state.version
-        )));
-    }
-    let mut theirs = ExperimentConfig::parse(&c.config_toml, &from.join(checkpoint::CONFIG_FILE))
-        .map_err(|e| refuse(format!("holds a config this build cannot read: {e}")))?;
+    let (c, mut theirs) = open_start(
+        from,
+        "a run's checkpoints/step-N, checkpoints/latest or checkpoints/final",
+    )?;
     theirs.name = config.name.clone();
     theirs.train.epsilon = config.train.epsilon;
     theirs.train.total_steps = config.train.total_steps;
     theirs.algorithm.settings = config.algorithm.settings.clone();
     let (a, b) = (theirs.to_toml(), config.to_toml());
     if a != b {
-        let diff = a
-            .lines()
-            .zip(b.lines())
-            .find(|(x, y)| x != y)
-            .map(|(x, y)| format!("`{x}` there, `{y}` here"))
-            .unwrap_or_else(|| "the configs differ in length".into());
-        return Err(refuse(format!(
-            "was written with a config that differs in more than name, train.epsilon, \
-             train.total_steps and [algorithm.settings] ({diff}); a branch keeps the task, the \
-             plugins and the schedule of the run it starts from"
-        )));
+        return Err(Error::Checkpoint {
+            path: from.to_path_buf(),
+            message: format!(
+                "was written with a config that differs in more than name, train.epsilon, \
+                 train.total_steps and [algorithm.settings] ({}); a branch keeps the task, the \
+                 plugins and the schedule of the run it starts from",
+                first_difference(&a, &b)
+            ),
+        });
     }
-    if c.loop_state.step >= config.train.total_steps {
-        return Err(refuse(format!(
-            "was taken at step {}, at or beyond this run's total_steps {}",
-            c.loop_state.step, config.train.total_steps
-        )));
-    }
+    check_budget(config, from, c.loop_state.step)?;
     Ok(c)
 }
 
