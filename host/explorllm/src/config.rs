@@ -746,6 +746,29 @@ impl ExperimentConfig {
                     .into(),
             ));
         }
+        // The search of `residual_argmax_coef` acts on the batch's picks of the
+        // instructed object, found by the same goal-pick flags: on the
+        // long-horizon task it finds none and would change nothing (a
+        // 100 000-step LH run with it was the run without it bit for bit).
+        let sac_number = |key: &str| {
+            self.algorithm
+                .settings
+                .get(key)
+                .and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
+                .unwrap_or(0.0)
+        };
+        if task.task == TaskName::Lh
+            && self.algorithm.plugin == PluginSpec::Builtin("sac".into())
+            && sac_number("residual_argmax_coef") > 0.0
+        {
+            return Err(bad(
+                "algorithm.settings.residual_argmax_coef",
+                "> 0 with task.task = \"lh\": the search regresses the residual of the \
+                 batch's picks of the instructed letter, and the long-horizon goal flags name \
+                 none, so it would never act; leave the residual_argmax_* keys out"
+                    .into(),
+            ));
+        }
         // The miss memory is written by the environment into the perception's
         // observation and read by the learner: the built-in SAC refuses an
         // observation whose memory does not match its own setting, so say so

@@ -566,6 +566,35 @@ fn a_branch_continues_another_runs_checkpoint_under_new_learner_settings() -> an
     Ok(())
 }
 
+/// The built-in SAC's options that read the short task's goal-pick flags
+/// are refused on the long task, where the flags are all 0 and the options
+/// would do nothing (or teach that no pick holds).
+#[test]
+fn short_task_only_learner_options_are_refused_on_the_long_task() {
+    let sac = |settings: &str| {
+        let text = config_text(0.2, 400, 0)
+            .replace("task = \"sh\"", "task = \"lh\"")
+            .replace("builtin:toy-tabular", "builtin:sac")
+            .replace("explore = 0.1\nresidual_sigma = 0.25", settings);
+        ExperimentConfig::parse(&text, Path::new("lh.toml")).map(|_| ())
+    };
+    assert!(sac("residual_argmax_coef = 0.0").is_ok());
+    assert!(sac("pick_hold_coef = 0.1").is_ok());
+    for (settings, key) in [
+        (
+            "residual_argmax_coef = 1.0",
+            "algorithm.settings.residual_argmax_coef",
+        ),
+        (
+            "pick_hold_coef = 0.1\npick_hold_label = \"instructed\"",
+            "algorithm.settings.pick_hold_label",
+        ),
+    ] {
+        let e = sac(settings).unwrap_err().to_string();
+        assert!(e.contains(key) && e.contains("lh"), "{settings}: {e}");
+    }
+}
+
 #[test]
 fn configs_are_refused_with_the_field_named() {
     let good = config(0.2, 400, 0).to_toml();

@@ -275,9 +275,13 @@ pub struct SacConfig {
     /// 11 × 11 points, seed 1: 0.86 / 0.64 (NO / AO) against 0.73 / 0.60
     /// for the same seed without, but over seeds 0–3 0.50 ± 0.33 / 0.42 ±
     /// 0.24 against 0.67 ± 0.14 / 0.61 ± 0.07: two runs had not learned the
-    /// task by 45 000 steps. Not a remedy on the paper's schedule. Not the
-    /// paper's method; attention
-    /// network only. Left out of the manifest when 0.
+    /// task by 45 000 steps. Not a remedy on the paper's schedule. Short
+    /// task only: the long task's goal flags name no letter, so no row is
+    /// searched and nothing changes (a 100 000-step LH run with it, from
+    /// the take-off on, was the run without it bit for bit,
+    /// `docs/results/lh-paper/README.md`); an experiment config with `task
+    /// = "lh"` and κ > 0 is refused when it loads. Not the paper's method;
+    /// attention network only. Left out of the manifest when 0.
     #[serde(skip_serializing_if = "is_zero")]
     pub residual_argmax_coef: f64,
     /// Points per side of the grid that `residual_argmax_coef` searches
