@@ -6,7 +6,7 @@
 #     | sed 's/^name = .*/name = "branch-s1-no-search"/' > b-s1.toml
 #   ./explorllm-ade65ba train b-s1.toml --out b-s1 \
 #     --branch-from ../s44/out-s1/checkpoints/step-000000035003 --quiet
-# (release build of ade65ba). This compares it with the kept run of the
+# (release build of a690a58's tree; the binary's name is the hash the commit had before its message was reworded). This compares it with the kept run of the
 # same config trained from step 0 without the search
 # (docs/results/sh-research/hold01-instructed-seed1). Usage, from the
 # repository root: bash docs/results/sh-research/branch-s1-no-search/check.sh
