@@ -263,8 +263,13 @@ fn best_residuals(
     let n = rows.len();
     let a = actions.len() / n.max(1);
     let chosen: Vec<usize> = (0..n).filter(|&r| rows[r]).take(max_rows).collect();
-    if chosen.is_empty() || a < 2 {
+    if a < 2 {
         return Ok((Vec::new(), Vec::new()));
+    }
+    if chosen.is_empty() {
+        // Logged as 0, so that a search with nothing to act on (no pick of
+        // the instructed object in the batch) shows in the metrics.
+        return Ok((Vec::new(), vec![("argmax_rows".to_string(), 0.0)]));
     }
     let w = feats.len() / n;
     let centres: Vec<f32> = (0..grid)

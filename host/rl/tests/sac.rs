@@ -1970,3 +1970,51 @@ fn a_branch_keeps_the_state_and_takes_the_new_settings() -> Result<()> {
     );
     Ok(())
 }
+
+/// With no pick of the instructed object in the batch (goal flags all 0, as
+/// on the long task) the search acts on nothing and says so: `argmax_rows`
+/// is logged as 0, without a distance, and the actor updates as without
+/// the search.
+#[test]
+fn a_search_without_instructed_picks_logs_zero_rows_and_changes_nothing() -> Result<()> {
+    let cfg = SacConfig {
+        batch_size: 32,
+        buffer_size: 256,
+        ..attention_cfg()
+    };
+    let search = SacConfig {
+        residual_argmax_coef: 1.0,
+        residual_argmax_grid: 5,
+        ..cfg.clone()
+    };
+    let mut with = Sac::new(search, 3)?;
+    let mut without = Sac::new(cfg, 3)?;
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    for i in 0..64 {
+        let mut o = random_observation(&mut rng, 6);
+        let mut next = random_observation(&mut rng, 6);
+        o.goal = vec![0.0; 12];
+        next.goal = vec![0.0; 12];
+        let t = Transition {
+            observation: o,
+            action: (0..ACTION_DIM)
+                .map(|_| rng.random_range(-1.0..1.0))
+                .collect(),
+            reward: -0.1,
+            next_observation: next,
+            terminated: false,
+            truncated: i % 8 == 7,
+        };
+        with.observe(&t)?;
+        without.observe(&t)?;
+    }
+    let m = with.train(2)?;
+    without.train(2)?;
+    assert_eq!(metric(&m, "argmax_rows"), Some(0.0), "{m:?}");
+    assert_eq!(metric(&m, "argmax_distance_px"), None);
+    assert!(
+        values(with.actor_parameters())? == values(without.actor_parameters())?,
+        "a search with no rows changed the actor"
+    );
+    Ok(())
+}
