@@ -726,48 +726,40 @@ impl ExperimentConfig {
                 format!("= {e} is outside 1..=1000"),
             ));
         }
-        // The instructed hold label reads the observation's goal-pick flags,
-        // which the long-horizon task leaves at 0 (the instruction names a
-        // sequence, not one letter): every label would be 0 and the hold head
-        // would learn that no pick holds.
-        if task.task == TaskName::Lh
-            && self.algorithm.plugin == PluginSpec::Builtin("sac".into())
-            && self
-                .algorithm
-                .settings
+        // Two options of the built-in SAC read the observation's goal-pick
+        // flags, which the long-horizon task leaves at 0 (the instruction
+        // names a sequence, not one letter): the instructed hold label, whose
+        // every label would be 0 (the head would learn that no pick holds),
+        // and the search of `residual_argmax_coef`, which acts on the batch's
+        // picks of the instructed object and would find none (a 100 000-step
+        // LH run with it was the run without it bit for bit).
+        if task.task == TaskName::Lh && self.algorithm.plugin == PluginSpec::Builtin("sac".into()) {
+            let settings = &self.algorithm.settings;
+            if settings
                 .get("pick_hold_label")
                 .and_then(|v| v.clone().try_into::<HoldLabel>().ok())
                 == Some(HoldLabel::Instructed)
-        {
-            return Err(bad(
-                "algorithm.settings.pick_hold_label",
-                "= \"instructed\" with task.task = \"lh\": the long-horizon goal flags \
-                 are all 0, so every label would be 0; use \"any\" or leave the key out"
-                    .into(),
-            ));
-        }
-        // The search of `residual_argmax_coef` acts on the batch's picks of the
-        // instructed object, found by the same goal-pick flags: on the
-        // long-horizon task it finds none and would change nothing (a
-        // 100 000-step LH run with it was the run without it bit for bit).
-        let sac_number = |key: &str| {
-            self.algorithm
-                .settings
-                .get(key)
+            {
+                return Err(bad(
+                    "algorithm.settings.pick_hold_label",
+                    "= \"instructed\" with task.task = \"lh\": the long-horizon goal flags \
+                     are all 0, so every label would be 0; use \"any\" or leave the key out"
+                        .into(),
+                ));
+            }
+            let kappa = settings
+                .get("residual_argmax_coef")
                 .and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
-                .unwrap_or(0.0)
-        };
-        if task.task == TaskName::Lh
-            && self.algorithm.plugin == PluginSpec::Builtin("sac".into())
-            && sac_number("residual_argmax_coef") > 0.0
-        {
-            return Err(bad(
-                "algorithm.settings.residual_argmax_coef",
-                "> 0 with task.task = \"lh\": the search regresses the residual of the \
-                 batch's picks of the instructed letter, and the long-horizon goal flags name \
-                 none, so it would never act; leave the residual_argmax_* keys out"
-                    .into(),
-            ));
+                .unwrap_or(0.0);
+            if kappa > 0.0 {
+                return Err(bad(
+                    "algorithm.settings.residual_argmax_coef",
+                    "> 0 with task.task = \"lh\": the search regresses the residual of the \
+                     batch's picks of the instructed letter, and the long-horizon goal flags \
+                     name none, so it would never act; leave the residual_argmax_* keys out"
+                        .into(),
+                ));
+            }
         }
         // The miss memory is written by the environment into the perception's
         // observation and read by the learner: the built-in SAC refuses an

@@ -427,7 +427,7 @@ pub fn train(
         }
     }
     let mut learner = build_learner(config, registry)?;
-    let (fork, branch) = match (&previous, &opts.fork_from, &opts.branch_from) {
+    let (start, branch) = match (&previous, &opts.fork_from, &opts.branch_from) {
         (_, Some(_), Some(_)) => {
             return Err(Error::Usage(
                 "--fork-from and --branch-from exclude each other: fork from a warm-up to change ε \
@@ -480,8 +480,8 @@ pub fn train(
             ));
             c.loop_state
         }
-        _ if fork.is_some() && branch => {
-            let c = fork.as_ref().expect("matched above");
+        _ if start.is_some() && branch => {
+            let c = start.as_ref().expect("matched above");
             let changed = learner.branch_state(&c.learner).map_err(|e| {
                 Error::plugin(format!("learner.branch_state from {}", c.dir.display()), e)
             })?;
@@ -498,8 +498,8 @@ pub fn train(
             ));
             c.loop_state.clone()
         }
-        _ if fork.is_some() => {
-            let c = fork.as_ref().expect("matched above");
+        _ if start.is_some() => {
+            let c = start.as_ref().expect("matched above");
             learner.load_state(&c.learner).map_err(|e| {
                 Error::plugin(format!("learner.load_state from {}", c.dir.display()), e)
             })?;
@@ -542,7 +542,7 @@ pub fn train(
         .as_ref()
         .filter(|_| opts.resume)
         .map(|_| state.step);
-    let keep = match &fork {
+    let keep = match &start {
         Some(c) => Some(copy_fork_logs(c, out)?),
         None => {
             if previous.is_none() {
