@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use explorllm_api::{InitMode, Split, TaskConfig, TaskKind};
-use explorllm_rl::HoldLabel;
+use explorllm_rl::{ArgmaxPicks, HoldLabel};
 use serde::{Deserialize, Serialize};
 
 use crate::plugins::PluginSpec;
@@ -730,9 +730,10 @@ impl ExperimentConfig {
         // flags, which the long-horizon task leaves at 0 (the instruction
         // names a sequence, not one letter): the instructed hold label, whose
         // every label would be 0 (the head would learn that no pick holds),
-        // and the search of `residual_argmax_coef`, which acts on the batch's
-        // picks of the instructed object and would find none (a 100 000-step
-        // LH run with it was the run without it bit for bit).
+        // and the search of `residual_argmax_coef` on the batch's picks of the
+        // instructed object, which would find none (a 100 000-step LH run
+        // with it was the run without it bit for bit); its `letters` rows
+        // are the long task's.
         if task.task == TaskName::Lh && self.algorithm.plugin == PluginSpec::Builtin("sac".into()) {
             let settings = &self.algorithm.settings;
             if settings
@@ -751,12 +752,17 @@ impl ExperimentConfig {
                 .get("residual_argmax_coef")
                 .and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
                 .unwrap_or(0.0);
-            if kappa > 0.0 {
+            let picks = settings
+                .get("residual_argmax_picks")
+                .and_then(|v| v.clone().try_into::<ArgmaxPicks>().ok())
+                .unwrap_or_default();
+            if kappa > 0.0 && picks == ArgmaxPicks::Instructed {
                 return Err(bad(
                     "algorithm.settings.residual_argmax_coef",
-                    "> 0 with task.task = \"lh\": the search regresses the residual of the \
-                     batch's picks of the instructed letter, and the long-horizon goal flags \
-                     name none, so it would never act; leave the residual_argmax_* keys out"
+                    "> 0 with task.task = \"lh\" searches the batch's picks of the \
+                     instructed letter (residual_argmax_picks = \"instructed\", the default), \
+                     and the long-horizon goal flags name none, so it would never act; set \
+                     residual_argmax_picks = \"letters\" or leave the residual_argmax_* keys out"
                         .into(),
                 ));
             }

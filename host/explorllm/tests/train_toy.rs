@@ -568,7 +568,8 @@ fn a_branch_continues_another_runs_checkpoint_under_new_learner_settings() -> an
 
 /// The built-in SAC's options that read the short task's goal-pick flags
 /// are refused on the long task, where the flags are all 0 and the options
-/// would do nothing (or teach that no pick holds).
+/// would do nothing (or teach that no pick holds); the search of letter
+/// picks is the long task's and loads.
 #[test]
 fn short_task_only_learner_options_are_refused_on_the_long_task() {
     let sac = |settings: &str| {
@@ -580,9 +581,14 @@ fn short_task_only_learner_options_are_refused_on_the_long_task() {
     };
     assert!(sac("residual_argmax_coef = 0.0").is_ok());
     assert!(sac("pick_hold_coef = 0.1").is_ok());
+    assert!(sac("residual_argmax_coef = 1.0\nresidual_argmax_picks = \"letters\"").is_ok());
     for (settings, key) in [
         (
             "residual_argmax_coef = 1.0",
+            "algorithm.settings.residual_argmax_coef",
+        ),
+        (
+            "residual_argmax_coef = 1.0\nresidual_argmax_picks = \"instructed\"",
             "algorithm.settings.residual_argmax_coef",
         ),
         (

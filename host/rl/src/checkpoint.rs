@@ -521,6 +521,7 @@ pub const BRANCH_SETTINGS: &[&str] = &[
     "residual_argmax_output_only",
     "residual_argmax_after_success",
     "residual_argmax_success_episodes",
+    "residual_argmax_picks",
     "adam_beta1",
     "adam_beta2",
     "adam_eps",

@@ -38,6 +38,30 @@ impl HoldLabel {
     }
 }
 
+/// Which minibatch rows the residual search ([`SacConfig::residual_argmax_coef`])
+/// acts on: stored picks, made with nothing in the gripper, of the object
+/// that the stored action's highest score selects among the present ones.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ArgmaxPicks {
+    /// Picks of the object the goal flags mark to pick
+    /// ([`crate::obs::instructed_picks`]): the short task's instructed
+    /// letter. The long task's goal flags mark none.
+    #[default]
+    Instructed,
+    /// Picks of any letter ([`crate::obs::letter_picks`]: the first
+    /// [`explorllm_api::NUM_LETTERS`] slots, as the observation's fixed
+    /// order puts the letters before the bowls), instructed or not, at home
+    /// in its bowl or not: every pick whose grasp can hold.
+    Letters,
+}
+
+impl ArgmaxPicks {
+    fn is_instructed(&self) -> bool {
+        *self == ArgmaxPicks::Instructed
+    }
+}
+
 /// Soft Actor-Critic settings. Defaults are the paper's authors' (learning
 /// rate, γ, batch, τ: DESIGN.md §3) and Stable-Baselines3 2.x's `SAC` for
 /// everything they left unsaid.
@@ -275,13 +299,15 @@ pub struct SacConfig {
     /// 11 × 11 points, seed 1: 0.86 / 0.64 (NO / AO) against 0.73 / 0.60
     /// for the same seed without, but over seeds 0–3 0.50 ± 0.33 / 0.42 ±
     /// 0.24 against 0.67 ± 0.14 / 0.61 ± 0.07: two runs had not learned the
-    /// task by 45 000 steps. Not a remedy on the paper's schedule. Short
-    /// task only: the long task's goal flags name no letter, so no row is
-    /// searched and nothing changes (a 100 000-step LH run with it, from
-    /// the take-off on, was the run without it bit for bit,
-    /// `docs/results/lh-paper/README.md`); an experiment config with `task
-    /// = "lh"` and κ > 0 is refused when it loads. Not the paper's method;
-    /// attention network only. Left out of the manifest when 0.
+    /// task by 45 000 steps. Not a remedy on the paper's schedule. The rows
+    /// are `residual_argmax_picks`'s; with its default, the instructed
+    /// object's picks, the search is the short task's: the long task's goal
+    /// flags name no letter, so no row is searched and nothing changes (a
+    /// 100 000-step LH run with it, from the take-off on, was the run
+    /// without it bit for bit, `docs/results/lh-paper/README.md`), and an
+    /// experiment config with `task = "lh"`, κ > 0 and those rows is
+    /// refused when it loads. Not the paper's method; attention network
+    /// only. Left out of the manifest when 0.
     #[serde(skip_serializing_if = "is_zero")]
     pub residual_argmax_coef: f64,
     /// Points per side of the grid that `residual_argmax_coef` searches
@@ -367,6 +393,20 @@ pub struct SacConfig {
     /// the success (default 100). Left out of the manifest at its default.
     #[serde(skip_serializing_if = "is_default_argmax_success_episodes")]
     pub residual_argmax_success_episodes: usize,
+    /// Which rows `residual_argmax_coef` searches: the picks of the
+    /// `instructed` object (the default; short task), or the picks of any
+    /// of the `letters`. Why `letters`: the long task's instruction names a
+    /// sequence, not one letter, so its goal flags mark none and the
+    /// instructed rows are empty (a 100 000-step LH run with the search was
+    /// the run without it bit for bit, `docs/results/lh-paper/README.md`);
+    /// there every letter is to be picked, and its mode's gap is three first
+    /// grasps in a row, where `qmap` showed the critic's best point holding
+    /// in scenes where the actor's mode missed. On the short task `letters`
+    /// also searches picks of the wrong letter, whose Q says little about
+    /// the grasp. Not the paper's method. Left out of the manifest at its
+    /// default.
+    #[serde(skip_serializing_if = "ArgmaxPicks::is_instructed")]
+    pub residual_argmax_picks: ArgmaxPicks,
     /// The observations carry the miss memory
     /// ([`explorllm_api::AgentObservation::missed`]: per object whether its
     /// last pick in this scene missed, and that pick's residual), and each
@@ -427,6 +467,7 @@ impl Default for SacConfig {
             residual_argmax_output_only: false,
             residual_argmax_after_success: 0.0,
             residual_argmax_success_episodes: DEFAULT_ARGMAX_SUCCESS_EPISODES,
+            residual_argmax_picks: ArgmaxPicks::Instructed,
             miss_memory: false,
             adam_beta1: 0.9,
             adam_beta2: 0.999,
@@ -607,6 +648,14 @@ impl SacConfig {
                 "residual_argmax_coef must be 0 (off) or positive, got {}",
                 self.residual_argmax_coef
             ));
+        }
+        if !self.residual_argmax_picks.is_instructed() && self.residual_argmax_coef == 0.0 {
+            return Err(
+                "residual_argmax_picks chooses the rows the search acts on, and there is no \
+                 search with residual_argmax_coef = 0: set residual_argmax_coef above 0 or \
+                 drop residual_argmax_picks"
+                    .into(),
+            );
         }
         if self.residual_argmax_output_only && self.residual_argmax_coef == 0.0 {
             return Err(

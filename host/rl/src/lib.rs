@@ -38,6 +38,6 @@ pub mod params;
 pub mod sac;
 pub mod tasks;
 
-pub use config::{HoldLabel, PolicyKind, SacConfig};
+pub use config::{ArgmaxPicks, HoldLabel, PolicyKind, SacConfig};
 pub use error::RlError;
 pub use sac::{Probe, Sac, TdBreakdown};

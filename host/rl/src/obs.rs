@@ -206,14 +206,48 @@ pub fn hold_labels(
         .collect()
 }
 
+/// Letter slots of the attention observation: the first three, as the
+/// observation's object order is fixed, letters before bowls
+/// ([`explorllm_api`]'s conventions; 3 letters and 3 bowls, paper §III).
+pub const LETTER_SLOTS: usize = explorllm_api::NUM_OBJECTS / 2;
+
+/// Per stored row, the object its action picks with nothing in the gripper
+/// before: `Some(slot)` when the action's primitive is a pick (at most
+/// [`explorllm_api::PLACE_THRESHOLD`]), the gripper is empty and among the
+/// present objects the highest score is `slot`'s, the object the
+/// perception's action decoding executes (ties to the lower slot); `None`
+/// otherwise. `actions` holds `rows` actions of `action_dim` values laid out
+/// as `[primitive, one score per object, residual x, residual y]`.
+fn picked_objects<'a>(
+    obs_floats: &'a [f32],
+    actions: &'a [f32],
+    rows: usize,
+    objects: usize,
+    miss_memory: bool,
+    action_dim: usize,
+) -> impl Iterator<Item = (&'a [f32], Option<usize>)> + 'a {
+    let e = extras(miss_memory);
+    let per = objects * (e + 1);
+    (0..rows).map(move |r| {
+        let obs = &obs_floats[r * per..(r + 1) * per];
+        let act = &actions[r * action_dim..(r + 1) * action_dim];
+        let empty = (0..objects).all(|i| obs[i * e + 2] <= 0.5);
+        let chosen = (0..objects).filter(|&i| obs[objects * e + i] > 0.5).fold(
+            None,
+            |best: Option<usize>, i| match best {
+                Some(b) if act[1 + b] >= act[1 + i] => Some(b),
+                _ => Some(i),
+            },
+        );
+        let pick = empty && act[0] <= explorllm_api::PLACE_THRESHOLD;
+        (obs, chosen.filter(|_| pick))
+    })
+}
+
 /// Per stored row, whether its action is a pick of the object the goal
-/// flags mark to pick, with nothing in the gripper before: the action's
-/// primitive is a pick (at most [`explorllm_api::PLACE_THRESHOLD`]) and
-/// among the present objects its highest score is the instructed one's,
-/// the object the perception's action decoding executes (ties to the lower
-/// slot). `actions` holds `rows` actions of `action_dim` values laid out as
-/// `[primitive, one score per object, residual x, residual y]`. The rows
-/// [`hold_labels`] labels that pick the instructed letter: grasp-fit's data.
+/// flags mark to pick, with nothing in the gripper before (the pick and the
+/// object as [`picked_objects`] reads them). The rows [`hold_labels`]
+/// labels that pick the instructed letter: grasp-fit's data.
 pub fn instructed_picks(
     obs_floats: &[f32],
     actions: &[f32],
@@ -223,23 +257,25 @@ pub fn instructed_picks(
     action_dim: usize,
 ) -> Vec<bool> {
     let e = extras(miss_memory);
-    let per = objects * (e + 1);
-    (0..rows)
-        .map(|r| {
-            let obs = &obs_floats[r * per..(r + 1) * per];
-            let act = &actions[r * action_dim..(r + 1) * action_dim];
-            let empty = (0..objects).all(|i| obs[i * e + 2] <= 0.5);
-            let chosen = (0..objects).filter(|&i| obs[objects * e + i] > 0.5).fold(
-                None,
-                |best: Option<usize>, i| match best {
-                    Some(b) if act[1 + b] >= act[1 + i] => Some(b),
-                    _ => Some(i),
-                },
-            );
-            empty
-                && act[0] <= explorllm_api::PLACE_THRESHOLD
-                && chosen.is_some_and(|i| obs[i * e + 3] > 0.5)
-        })
+    picked_objects(obs_floats, actions, rows, objects, miss_memory, action_dim)
+        .map(|(obs, chosen)| chosen.is_some_and(|i| obs[i * e + 3] > 0.5))
+        .collect()
+}
+
+/// Per stored row, whether its action is a pick of a letter (one of the
+/// first [`LETTER_SLOTS`] slots), with nothing in the gripper before (the
+/// pick and the object as [`picked_objects`] reads them), whatever the goal
+/// flags say: the long task's picks, whose goal flags mark no letter.
+pub fn letter_picks(
+    obs_floats: &[f32],
+    actions: &[f32],
+    rows: usize,
+    objects: usize,
+    miss_memory: bool,
+    action_dim: usize,
+) -> Vec<bool> {
+    picked_objects(obs_floats, actions, rows, objects, miss_memory, action_dim)
+        .map(|(_, chosen)| chosen.is_some_and(|i| i < LETTER_SLOTS))
         .collect()
 }
 
@@ -374,6 +410,61 @@ mod tests {
         assert_eq!(
             instructed_picks(&obs, &actions, 6, 2, false, 5),
             vec![true, false, false, false, false, false]
+        );
+    }
+
+    #[test]
+    fn letter_picks_are_picks_of_the_first_three_slots_whatever_the_goal_flags() {
+        // Six objects, no goal flag set (the long task), every one present
+        // but slot 1 in the fourth row; the second row holds slot 0.
+        let n = explorllm_api::NUM_OBJECTS;
+        let scene = |held: Option<usize>, absent: Option<usize>| {
+            let mut v = Vec::new();
+            for i in 0..n {
+                let h = if held == Some(i) { 1.0 } else { 0.0 };
+                v.extend_from_slice(&[0.1, 0.2, h, 0.0, 0.0, i as f32 / 5.0]);
+            }
+            v.extend((0..n).map(|i| if absent == Some(i) { 0.0 } else { 1.0 }));
+            v
+        };
+        let obs: Vec<f32> = [
+            scene(None, None),
+            scene(Some(0), None),
+            scene(None, None),
+            scene(None, Some(1)),
+            scene(None, None),
+            scene(None, None),
+        ]
+        .concat();
+        // [primitive, six scores, x, y]
+        let act = |p: f32, best: usize, second: usize| {
+            let mut a = vec![p];
+            a.extend((0..n).map(|i| match i {
+                _ if i == best => 0.9,
+                _ if i == second => 0.5,
+                _ => 0.0,
+            }));
+            a.extend_from_slice(&[0.3, 0.0]);
+            a
+        };
+        let actions: Vec<f32> = [
+            act(-0.5, 2, 0), // picks the third letter
+            act(-0.5, 1, 0), // something is already held
+            act(-0.5, 4, 0), // picks a bowl
+            act(-0.5, 1, 5), // the letter's score wins but it is absent: a bowl
+            act(0.5, 0, 1),  // a place
+            act(-0.5, 0, 1), // picks the first letter
+        ]
+        .concat();
+        assert_eq!(LETTER_SLOTS, 3);
+        assert_eq!(
+            letter_picks(&obs, &actions, 6, n, false, 1 + n + 2),
+            vec![true, false, false, false, false, true]
+        );
+        // No goal flag is set, so no row is an instructed pick.
+        assert_eq!(
+            instructed_picks(&obs, &actions, 6, n, false, 1 + n + 2),
+            vec![false; 6]
         );
     }
 }

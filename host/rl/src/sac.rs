@@ -19,7 +19,7 @@
 use crate::adam::{Adam, ScalarAdam};
 use crate::augment;
 use crate::buffer::{ObsLayout, ObsRecord, ReplayBuffer, Sample};
-use crate::config::{PolicyKind, SacConfig};
+use crate::config::{ArgmaxPicks, PolicyKind, SacConfig};
 use crate::error::RlError;
 use crate::gate::SuccessGate;
 use crate::heads::{Grads, concat_rows};
@@ -268,7 +268,7 @@ fn best_residuals(
     }
     if chosen.is_empty() {
         // Logged as 0, so that a search with nothing to act on (no pick of
-        // the instructed object in the batch) shows in the metrics.
+        // the searched kind in the batch) shows in the metrics.
         return Ok((Vec::new(), vec![("argmax_rows".to_string(), 0.0)]));
     }
     let w = feats.len() / n;
@@ -1158,14 +1158,22 @@ impl Sac {
             }
         }
         // `residual_argmax_coef`: the critic's best residual, by search over
-        // a grid, for the batch's picks of the instructed object.
+        // a grid, for the batch's picks of the instructed object or of any
+        // letter (`residual_argmax_picks`).
         let (argmax_targets, argmax_metrics) = match objects {
             Some(objects) if self.cfg.residual_argmax_coef > 0.0 && self.argmax_gate.is_on() => {
                 let (feats, net) = match (&self.grasp, &grasp_forward) {
                     (Some(g), Some((_, _, fg))) => (fg.as_slice(), &g.net),
                     _ => (fc2.as_slice(), &self.critic),
                 };
-                let picks = obs::instructed_picks(&obs_floats, &actions, n, objects, mm, a);
+                let picks = match self.cfg.residual_argmax_picks {
+                    ArgmaxPicks::Instructed => {
+                        obs::instructed_picks(&obs_floats, &actions, n, objects, mm, a)
+                    }
+                    ArgmaxPicks::Letters => {
+                        obs::letter_picks(&obs_floats, &actions, n, objects, mm, a)
+                    }
+                };
                 best_residuals(
                     net,
                     feats,

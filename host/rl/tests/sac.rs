@@ -10,7 +10,7 @@ use explorllm_rl::buffer::{ObsLayout, ObsRecord, ReplayBuffer};
 use explorllm_rl::obs::{attention_layout, record_from_agent};
 use explorllm_rl::sac::squash;
 use explorllm_rl::tasks::{self, PointReach, VecEnv};
-use explorllm_rl::{HoldLabel, PolicyKind, Sac, SacConfig, checkpoint};
+use explorllm_rl::{ArgmaxPicks, HoldLabel, PolicyKind, Sac, SacConfig, checkpoint};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -1971,10 +1971,39 @@ fn a_branch_keeps_the_state_and_takes_the_new_settings() -> Result<()> {
     Ok(())
 }
 
+/// 64 transitions of random scenes with an empty gripper and no goal flag
+/// set (the long task's observations), random actions (about half of them
+/// picks, a third of those of a bowl), fed to every learner given.
+fn observe_long_task_scenes(learners: &mut [&mut Sac]) -> Result<()> {
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    for i in 0..64 {
+        let mut o = random_observation(&mut rng, 6);
+        let mut next = random_observation(&mut rng, 6);
+        for obs in [&mut o, &mut next] {
+            obs.goal = vec![0.0; 12];
+            obs.in_hand = vec![0.0; 6];
+        }
+        let t = Transition {
+            observation: o,
+            action: (0..ACTION_DIM)
+                .map(|_| rng.random_range(-1.0..1.0))
+                .collect(),
+            reward: -0.1,
+            next_observation: next,
+            terminated: false,
+            truncated: i % 8 == 7,
+        };
+        for sac in learners.iter_mut() {
+            sac.observe(&t)?;
+        }
+    }
+    Ok(())
+}
+
 /// With no pick of the instructed object in the batch (goal flags all 0, as
-/// on the long task) the search acts on nothing and says so: `argmax_rows`
-/// is logged as 0, without a distance, and the actor updates as without
-/// the search.
+/// on the long task, the gripper empty) the search acts on nothing and says
+/// so: `argmax_rows` is logged as 0, without a distance, and the actor
+/// updates as without the search.
 #[test]
 fn a_search_without_instructed_picks_logs_zero_rows_and_changes_nothing() -> Result<()> {
     let cfg = SacConfig {
@@ -1989,25 +2018,7 @@ fn a_search_without_instructed_picks_logs_zero_rows_and_changes_nothing() -> Res
     };
     let mut with = Sac::new(search, 3)?;
     let mut without = Sac::new(cfg, 3)?;
-    let mut rng = ChaCha8Rng::seed_from_u64(8);
-    for i in 0..64 {
-        let mut o = random_observation(&mut rng, 6);
-        let mut next = random_observation(&mut rng, 6);
-        o.goal = vec![0.0; 12];
-        next.goal = vec![0.0; 12];
-        let t = Transition {
-            observation: o,
-            action: (0..ACTION_DIM)
-                .map(|_| rng.random_range(-1.0..1.0))
-                .collect(),
-            reward: -0.1,
-            next_observation: next,
-            terminated: false,
-            truncated: i % 8 == 7,
-        };
-        with.observe(&t)?;
-        without.observe(&t)?;
-    }
+    observe_long_task_scenes(&mut [&mut with, &mut without])?;
     let m = with.train(2)?;
     without.train(2)?;
     assert_eq!(metric(&m, "argmax_rows"), Some(0.0), "{m:?}");
@@ -2015,6 +2026,45 @@ fn a_search_without_instructed_picks_logs_zero_rows_and_changes_nothing() -> Res
     assert!(
         values(with.actor_parameters())? == values(without.actor_parameters())?,
         "a search with no rows changed the actor"
+    );
+    Ok(())
+}
+
+/// `residual_argmax_picks = "letters"` searches the same long-task batch:
+/// its picks of a letter are rows (at most `residual_argmax_rows` of them),
+/// a distance is logged, and the actor departs from the learner without the
+/// search; the critic's update, which the search does not touch, stays the
+/// same.
+#[test]
+fn a_search_of_letter_picks_acts_where_the_goal_flags_name_no_letter() -> Result<()> {
+    let cfg = SacConfig {
+        batch_size: 32,
+        buffer_size: 256,
+        ..attention_cfg()
+    };
+    let search = SacConfig {
+        residual_argmax_coef: 1.0,
+        residual_argmax_grid: 5,
+        residual_argmax_rows: 4,
+        residual_argmax_picks: ArgmaxPicks::Letters,
+        ..cfg.clone()
+    };
+    let mut with = Sac::new(search, 3)?;
+    let mut without = Sac::new(cfg, 3)?;
+    observe_long_task_scenes(&mut [&mut with, &mut without])?;
+    let m = with.train(1)?;
+    without.train(1)?;
+    let rows = metric(&m, "argmax_rows").expect("argmax_rows logged");
+    assert!(rows > 0.0 && rows <= 4.0 / 32.0, "{m:?}");
+    let d = metric(&m, "argmax_distance_px").expect("a distance for searched rows");
+    assert!(d.is_finite() && d >= 0.0, "{m:?}");
+    assert!(
+        values(with.actor_parameters())? != values(without.actor_parameters())?,
+        "the search of letter picks left the actor as without it"
+    );
+    assert!(
+        values(with.critic_parameters())? == values(without.critic_parameters())?,
+        "the search changed the critic's first update"
     );
     Ok(())
 }
