@@ -384,9 +384,11 @@ pub struct SacConfig {
     /// search: level (same document, "The search from the take-off on").
     /// Continued to 60 000 steps they score 0.82 ± 0.03 / 0.70 ± 0.04, but
     /// seeds 0 and 1 without the search reach 0.79 / 0.68 and 0.81 / 0.60
-    /// the same way (with it 0.85 / 0.70 and 0.79 / 0.66): most of that
-    /// gain is the longer run's. Not the paper's method. Left out of the
-    /// manifest when 0.
+    /// the same way (with it 0.85 / 0.70 and 0.79 / 0.66), and seed 2 at
+    /// 60 000 0.79 / 0.64 without it against 0.77 / 0.67 with it: over the
+    /// three pairs the search adds +0.01 ± 0.05 / +0.04 ± 0.02, and the
+    /// gain over 45k is the longer run's. Not the paper's method. Left out
+    /// of the manifest when 0.
     #[serde(skip_serializing_if = "is_zero")]
     pub residual_argmax_after_success: f64,
     /// The episodes over which `residual_argmax_after_success` measures
