@@ -1971,10 +1971,30 @@ fn a_branch_keeps_the_state_and_takes_the_new_settings() -> Result<()> {
     Ok(())
 }
 
-/// 64 transitions of random scenes with an empty gripper and no goal flag
-/// set (the long task's observations), random actions (about half of them
-/// picks, a third of those of a bowl), fed to every learner given.
-fn observe_long_task_scenes(learners: &mut [&mut Sac]) -> Result<()> {
+/// A learner with the residual search over `picks` (at most 4 rows, 5 × 5
+/// points) and one without it, both fed the same 64 transitions of random
+/// scenes with an empty gripper and no goal flag set (the long task's
+/// observations) and random actions (about half of them picks, half of
+/// those of a letter), then trained for `updates` gradient steps: the
+/// search learner's metrics, the two learners.
+fn long_task_search(
+    picks: ArgmaxPicks,
+    updates: usize,
+) -> Result<(Vec<explorllm_api::Metric>, Sac, Sac)> {
+    let cfg = SacConfig {
+        batch_size: 32,
+        buffer_size: 256,
+        ..attention_cfg()
+    };
+    let search = SacConfig {
+        residual_argmax_coef: 1.0,
+        residual_argmax_grid: 5,
+        residual_argmax_rows: 4,
+        residual_argmax_picks: picks,
+        ..cfg.clone()
+    };
+    let mut with = Sac::new(search, 3)?;
+    let mut without = Sac::new(cfg, 3)?;
     let mut rng = ChaCha8Rng::seed_from_u64(8);
     for i in 0..64 {
         let mut o = random_observation(&mut rng, 6);
@@ -1993,11 +2013,12 @@ fn observe_long_task_scenes(learners: &mut [&mut Sac]) -> Result<()> {
             terminated: false,
             truncated: i % 8 == 7,
         };
-        for sac in learners.iter_mut() {
-            sac.observe(&t)?;
-        }
+        with.observe(&t)?;
+        without.observe(&t)?;
     }
-    Ok(())
+    let m = with.train(updates)?;
+    without.train(updates)?;
+    Ok((m, with, without))
 }
 
 /// With no pick of the instructed object in the batch (goal flags all 0, as
@@ -2006,21 +2027,7 @@ fn observe_long_task_scenes(learners: &mut [&mut Sac]) -> Result<()> {
 /// updates as without the search.
 #[test]
 fn a_search_without_instructed_picks_logs_zero_rows_and_changes_nothing() -> Result<()> {
-    let cfg = SacConfig {
-        batch_size: 32,
-        buffer_size: 256,
-        ..attention_cfg()
-    };
-    let search = SacConfig {
-        residual_argmax_coef: 1.0,
-        residual_argmax_grid: 5,
-        ..cfg.clone()
-    };
-    let mut with = Sac::new(search, 3)?;
-    let mut without = Sac::new(cfg, 3)?;
-    observe_long_task_scenes(&mut [&mut with, &mut without])?;
-    let m = with.train(2)?;
-    without.train(2)?;
+    let (m, with, without) = long_task_search(ArgmaxPicks::Instructed, 2)?;
     assert_eq!(metric(&m, "argmax_rows"), Some(0.0), "{m:?}");
     assert_eq!(metric(&m, "argmax_distance_px"), None);
     assert!(
@@ -2037,23 +2044,7 @@ fn a_search_without_instructed_picks_logs_zero_rows_and_changes_nothing() -> Res
 /// same.
 #[test]
 fn a_search_of_letter_picks_acts_where_the_goal_flags_name_no_letter() -> Result<()> {
-    let cfg = SacConfig {
-        batch_size: 32,
-        buffer_size: 256,
-        ..attention_cfg()
-    };
-    let search = SacConfig {
-        residual_argmax_coef: 1.0,
-        residual_argmax_grid: 5,
-        residual_argmax_rows: 4,
-        residual_argmax_picks: ArgmaxPicks::Letters,
-        ..cfg.clone()
-    };
-    let mut with = Sac::new(search, 3)?;
-    let mut without = Sac::new(cfg, 3)?;
-    observe_long_task_scenes(&mut [&mut with, &mut without])?;
-    let m = with.train(1)?;
-    without.train(1)?;
+    let (m, with, without) = long_task_search(ArgmaxPicks::Letters, 1)?;
     let rows = metric(&m, "argmax_rows").expect("argmax_rows logged");
     assert!(rows > 0.0 && rows <= 4.0 / 32.0, "{m:?}");
     let d = metric(&m, "argmax_distance_px").expect("a distance for searched rows");
