@@ -50,7 +50,7 @@ pub enum ArgmaxPicks {
     #[default]
     Instructed,
     /// Picks of any letter ([`crate::obs::letter_picks`]: the first
-    /// [`explorllm_api::NUM_LETTERS`] slots, as the observation's fixed
+    /// [`crate::obs::LETTER_SLOTS`] slots, as the observation's fixed
     /// order puts the letters before the bowls), instructed or not, at home
     /// in its bowl or not: every pick whose grasp can hold.
     Letters,
@@ -239,7 +239,7 @@ pub struct SacConfig {
     /// the critic to labelled picks, so `min(G₁, G₂)(s, a)` estimates the
     /// probability that the pick holds. The actor's objective on those rows
     /// gains `− λ · min(G₁, G₂)(s, a)`, `a ~ π(·|s)`: J_π = E[α log π −
-    /// min Qᵢ − λ·[pick]·min Gᵢ]. `explorllm qmap` reads it where it reads
+    /// min Qᵢ − λ·\[pick\]·min Gᵢ]. `explorllm qmap` reads it where it reads
     /// the hold head. Why: on labelled picks the critic finds where a letter
     /// holds in 0.94–0.98 of held-out scenes, while the RL critic and the
     /// hold head that shares its layers (`pick_hold_coef`) rank residuals

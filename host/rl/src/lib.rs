@@ -9,7 +9,7 @@
 //!   backward passes; the remaining layers run on candle's autograd, and
 //!   every matrix product is a candle (gemm) matmul.
 //! - [`tasks`] has small native control tasks (point reach, `Pendulum-v1`)
-//!   that show the learner learns; [`bench`] is `explorllm bench sac`.
+//!   that show the learner learns; [`mod@bench`] is `explorllm bench sac`.
 //!
 //! Usage through the plugin trait:
 //!

@@ -245,8 +245,12 @@ fn picked_objects<'a>(
 }
 
 /// Per stored row, whether its action is a pick of the object the goal
-/// flags mark to pick, with nothing in the gripper before (the pick and the
-/// object as [`picked_objects`] reads them). The rows [`hold_labels`]
+/// flags mark to pick, with nothing in the gripper before: the action's
+/// primitive is a pick (at most [`explorllm_api::PLACE_THRESHOLD`]) and among
+/// the present objects its highest score is the instructed one's, the
+/// object the perception's action decoding executes (ties to the lower
+/// slot). `actions` holds `rows` actions of `action_dim` values laid out as
+/// `[primitive, one score per object, residual x, residual y]`. The rows [`hold_labels`]
 /// labels that pick the instructed letter: grasp-fit's data.
 pub fn instructed_picks(
     obs_floats: &[f32],
@@ -263,9 +267,9 @@ pub fn instructed_picks(
 }
 
 /// Per stored row, whether its action is a pick of a letter (one of the
-/// first [`LETTER_SLOTS`] slots), with nothing in the gripper before (the
-/// pick and the object as [`picked_objects`] reads them), whatever the goal
-/// flags say: the long task's picks, whose goal flags mark no letter.
+/// first [`LETTER_SLOTS`] slots), with nothing in the gripper before, the
+/// pick and the object read as [`instructed_picks`] reads them, whatever the
+/// goal flags say: the long task's picks, whose goal flags mark no letter.
 pub fn letter_picks(
     obs_floats: &[f32],
     actions: &[f32],
