@@ -116,9 +116,13 @@ def summary(paths):
 
 if __name__ == "__main__":
     args = sys.argv[1:]
+    if not args or "-h" in args or "--help" in args:
+        print(__doc__)
+        sys.exit(0 if args else 2)
     pool = "--pool" in args
     paths = [a for a in args if a != "--pool"]
-    if not paths:
-        sys.exit(__doc__)
+    unknown = [a for a in paths if a.startswith("-")]
+    if unknown:
+        sys.exit(f"unknown option {unknown[0]}: the only option is --pool (see --help)")
     for group in [paths] if pool else [[p] for p in paths]:
         summary(group)
