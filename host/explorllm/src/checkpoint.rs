@@ -59,7 +59,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     std::fs::rename(&tmp, path).map_err(|e| Error::io("cannot rename into", path, e))
 }
 
-/// Environment variable of the fault-injection hook (see [`fault_pause`]).
+/// Environment variable of the fault-injection hook (see `fault_pause`).
 pub const FAULT_PAUSE_ENV: &str = "EXPLORLLM_FAULT_PAUSE_MS";
 
 /// Fault-injection hook for `scripts/fault-inject.py`: when

@@ -8,7 +8,7 @@
 //!   [`preflight`]: every plugin a command uses, created once before any work.
 //! - [`perception`]: observation building and the 9-D action mapping behind a trait.
 //! - [`explore`]: Algorithm 1; [`affordance`]: sampling residuals from affordance maps.
-//! - [`env`]: simulator + detector + perception; [`train`]: the training loop;
+//! - [`env`](mod@env): simulator + detector + perception; [`train`]: the training loop;
 //!   [`extend`]: continuing a finished run to a larger budget.
 //! - [`tfevents`], [`logs`], [`checkpoint`]: what a run writes; [`average`]: checkpoint averaging.
 //! - [`eval`]: evaluation and the baselines; [`planner`]: LH → SH commands.

@@ -12,7 +12,7 @@
 //!   exploration policies.
 //! - [`decode_action`] / [`encode_action`]: SAC's 9-D action ↔
 //!   `(primitive, object, residual)`.
-//! - [`interpret`]: instruction → template + object indices, with an LLM
+//! - [`interpret()`]: instruction → template + object indices, with an LLM
 //!   hook ([`InterpretWithLlm`]) for free text.
 
 #![forbid(unsafe_code)]

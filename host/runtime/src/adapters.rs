@@ -1,5 +1,5 @@
 //! The Wasm adapters: each runs a component of one world behind the
-//! matching `explorllm-api` trait, every call through the [`Sandbox`].
+//! matching `explorllm-api` trait, every call through the one guarded path (`sandbox::Sandbox`).
 //!
 //! Arguments are converted to the WIT types, results back and then
 //! validated ([`crate::validate`]); a value that fails validation is

@@ -18,7 +18,7 @@
 //! - [`adapters`]: one `explorllm-api` trait implementation per world.
 //! - [`validate`]: checks of returned values, shared with the conformance checks.
 //! - [`conformance`]: the checks every implementation of a kind must pass.
-//! - [`bench`]: timing of guarded calls (`explorllm bench plugin`).
+//! - [`bench`](mod@bench): timing of guarded calls (`explorllm bench plugin`).
 //! - [`plugins_build`]: builds the `plugins/` workspace (used by tests and the CLI).
 
 pub mod adapters;
