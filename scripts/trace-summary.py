@@ -7,7 +7,8 @@ For each trace file (plain or .gz) it prints, as Markdown:
   pick of another letter than the instruction's (SH), a pick whose slot is
   the right letter but whose suction point lay on a bowl (the
   simulator classes that as high-level: the object under the cup is not a
-  letter), a pick of a bowl's slot, and a place in a bowl of the wrong colour;
+  letter), a pick of a bowl's slot, a place in a bowl of the wrong colour,
+  and a place with nothing held (the wrong primitive);
 - first attempts: the first pick of an episode and the first pick after each
   successful place, and how often they attach, also split by the letter's
   place in the episode (the first letter moved, the second, ...: later grasps
@@ -50,11 +51,13 @@ def cause(ep):
     if any(r["error"] == "low-level" for r in ep):
         return "low-level error"
     kinds = set()
+    held = False
     for r in ep:
+        was_held, held = held, r["primitive"] == "pick" and r["attached"]
         if r["error"] != "high-level":
             continue
         if r["primitive"] == "place":
-            kinds.add("place in a wrong bowl, or with nothing held")
+            kinds.add("place in a wrong bowl" if was_held else "place with nothing held")
         elif r.get("goal_pick") and r["label"] != r["goal_pick"]:
             kinds.add("pick of another letter's slot than the instruction's")
         elif is_letter(r["label"]):
