@@ -53,7 +53,10 @@ def cause(ep):
     kinds = set()
     held = False
     for r in ep:
-        was_held, held = held, r["primitive"] == "pick" and r["attached"]
+        # A place empties the cup; a pick while holding is the wrong
+        # primitive and leaves the held letter where it is.
+        was_held = held
+        held = r["primitive"] == "pick" and (held or r["attached"])
         if r["error"] != "high-level":
             continue
         if r["primitive"] == "place":
