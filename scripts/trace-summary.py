@@ -130,5 +130,7 @@ if __name__ == "__main__":
     unknown = [a for a in paths if a.startswith("-")]
     if unknown:
         sys.exit(f"unknown option {unknown[0]}: the only option is --pool (see --help)")
+    if not paths:
+        sys.exit("no trace file given (see --help)")
     for group in [paths] if pool else [[p] for p in paths]:
         summary(group)
